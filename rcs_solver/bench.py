@@ -32,7 +32,9 @@ The cases of issue 12 (VV+HH and the cross-polar channels: the full scattering m
   evaluated on its own, so the parts add up to more than a normal (fused) solve; and the
   fused solve whole (``fused_s``), without the PO radiation and accumulation, without the
   shadow tests, and with the primary casts and the first bounce only (no radiation) — the
-  differences are what each part costs inside the fused kernels;
+  differences are what each part costs inside the fused kernels; ``fused_kernels``: the
+  seconds of a normal solve's compiled kernels, compactions and prefix sums from Dr.Jit's
+  kernel history (:func:`fused_kernel_split`), the split that matches a normal solve;
 * ``load_average``: the machine's 1-minute load average before and after (other processes
   share the CPUs: compare figures only within one run).
 """
@@ -154,7 +156,40 @@ def profile_split(mesh, quick: bool = False) -> dict:
             times[name].append(time.perf_counter() - t0)
     ablation = {name: statistics.median(v) for name, v in times.items()}
     return {"stages_s": timings, "shares": {k: v / total for k, v in timings.items()},
-            "sum_of_stages_s": total, **ablation}
+            "sum_of_stages_s": total, **ablation,
+            "fused_kernels": fused_kernel_split(scene, theta, phi)}
+
+
+def fused_kernel_split(scene, theta, phi) -> dict:
+    """Where a normal (fused) solve spends its time, from Dr.Jit's kernel history.
+
+    Seconds of the compiled kernels (``jit_s``: primary casts, then one kernel per bounce with
+    its hit geometry, next cast, shadow test and PO radiation; ``jit_kernels``: size and
+    seconds of each), of the stream compactions (``compress_s``), prefix sums
+    (``prefix_sum_s``) and buffer clears (``memset_s``), beside the solve's wall time.
+    """
+    import drjit as dr
+
+    dr.kernel_history()  # drop earlier entries
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        t0 = time.perf_counter()
+        solve_arrays(scene, REF_FREQ_HZ, theta, phi)
+        wall = time.perf_counter() - t0
+        history = dr.kernel_history()
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    groups = {"JIT": "jit_s", "Compress": "compress_s", "BlockPrefixReduce": "prefix_sum_s",
+              "Memset": "memset_s"}
+    out = {name: 0.0 for name in groups.values()} | {"other_s": 0.0}
+    kernels = []
+    for entry in history:
+        kind = str(entry.get("type", "")).rsplit(".", 1)[-1]
+        seconds = float(entry.get("execution_time", 0.0)) * 1e-3  # Dr.Jit reports ms
+        out[groups.get(kind, "other_s")] += seconds
+        if kind == "JIT":
+            kernels.append({"size": int(entry.get("size", 0)), "seconds": seconds})
+    return out | {"jit_kernels": kernels, "wall_s": wall}
 
 
 def _grid(n: int, lo_deg: float = 5.0, hi_deg: float = 85.0) -> np.ndarray:
@@ -168,7 +203,7 @@ def raw_cast_rates(mesh, theta_rad, phi_rad, freq_hz: float, rays_per_wavelength
     import drjit as dr
     import mitsuba as mi
 
-    from rcs_solver.grid import direction_index, launch_rays
+    from rcs_solver.grid import column_direction, column_index, launch_rays
 
     target = build_scene(mesh)
     th, ph = np.meshgrid(theta_rad, phi_rad, indexing="ij")
@@ -178,9 +213,9 @@ def raw_cast_rates(mesh, theta_rad, phi_rad, freq_hz: float, rays_per_wavelength
     rays = []
     for batch in batches(plan, max_rays_per_batch):
         dirs = batch_directions(plan, batch)
-        j = direction_index(batch, dirs)
-        origin = launch_rays(dr.arange(mi.UInt32, batch.n_rays), j, dirs, launch)
-        d = -dr.gather(mi.Vector3f, dirs.r_hat, j)
+        col = column_index(batch, dirs)
+        origin = launch_rays(dr.arange(mi.UInt32, batch.n_rays), col, dirs, launch)
+        d = -dr.gather(mi.Vector3f, dirs.r_hat, column_direction(col, dirs))
         dr.eval(origin, d)
         rays.append(mi.Ray3f(origin, d))
     total = plan.total_rays

@@ -59,7 +59,14 @@ from rcs_solver.api import (
     validate_frequencies,
     validate_settings,
 )
-from rcs_solver.grid import GRID_SHIFT, DirectionPlan, batch_directions, batches, radar_basis
+from rcs_solver.grid import (
+    DirectionPlan,
+    batch_directions,
+    batches,
+    hull_normals_uv,
+    plan_from_support,
+    radar_basis,
+)
 from rcs_solver.radiation import Accumulator
 from rcs_solver.scene import TargetScene
 from rcs_solver.tracer import trace_batch
@@ -207,27 +214,18 @@ def plan_slot_directions(scene: SlotScene, slots: np.ndarray, theta_rad: np.ndar
                          phi_rad: np.ndarray, spacing_m: float) -> DirectionPlan:
     """Per-direction ray grids: each planned on its slot's own vertices, then moved to the slot.
 
-    The same arithmetic as :func:`rcs_solver.grid.plan_directions` applied per direction.
+    The same arithmetic as :func:`rcs_solver.grid.plan_directions` applied per direction
+    (support values of the slot's local vertices, :func:`rcs_solver.grid.plan_from_support`).
     """
     r_hat, theta_hat, phi_hat = radar_basis(theta_rad, phi_rad)
     pts = scene.local_vertices_m[slots]  # (n, V, 3)
     u = np.einsum("nk,nvk->nv", theta_hat, pts)
     v = np.einsum("nk,nvk->nv", phi_hat, pts)
-    umin, umax = u.min(axis=1), u.max(axis=1)
-    vmin, vmax = v.min(axis=1), v.max(axis=1)
-    wu, wv = umax - umin, vmax - vmin
-    n_u = np.maximum(1, np.ceil(wu / spacing_m - 1e-9)).astype(np.int64)
-    n_v = np.maximum(1, np.ceil(wv / spacing_m - 1e-9)).astype(np.int64)
-    du = np.where(wu > 0, wu / n_u, spacing_m)
-    dv = np.where(wv > 0, wv / n_v, spacing_m)
-    c = scene.slot_centers_m[slots]
-    u0 = 0.5 * (umin + umax) - (0.5 * (n_u - 1) - GRID_SHIFT[0]) * du
-    v0 = 0.5 * (vmin + vmax) - (0.5 * (n_v - 1) - GRID_SHIFT[1]) * dv
-    u0 = u0 + np.einsum("nk,nk->n", theta_hat, c)
-    v0 = v0 + np.einsum("nk,nk->n", phi_hat, c)
-    n_rays = n_u * n_v
-    first = np.concatenate([[0], np.cumsum(n_rays)[:-1]]).astype(np.int64)
-    return DirectionPlan(r_hat, theta_hat, phi_hat, u0, v0, du, dv, n_u, n_v, n_rays, first)
+    c, s = hull_normals_uv()
+    support = (c[None, :, None] * u[:, None, :] + s[None, :, None] * v[:, None, :]).max(axis=2)
+    centre = scene.slot_centers_m[slots]
+    shift = (np.einsum("nk,nk->n", theta_hat, centre), np.einsum("nk,nk->n", phi_hat, centre))
+    return plan_from_support(r_hat, theta_hat, phi_hat, support, spacing_m, shift_uv_m=shift)
 
 
 def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,

@@ -42,7 +42,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rcs_solver.grid import Batch, BatchDirections, direction_index, launch_rays
+from rcs_solver.grid import Batch, BatchDirections, column_direction, column_index, launch_rays
 from rcs_solver.scene import TargetScene
 
 #: |d' - r̂|² below which the reflected ray is taken as the shadow ray (angle < 1e-5 rad: the
@@ -136,14 +136,14 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
 
     clock = _StageClock(timings)
     scene = target.scene
-    j_all = direction_index(batch, dirs)
-    clock.lap("compaction_gathers", j_all)
+    col_all = column_index(batch, dirs)
+    clock.lap("compaction_gathers", col_all)
     # Primary rays: only (t, prim, valid) are stored; the launch state is recomputed from the
-    # ray index after compaction (it is a function of the index and the direction).
+    # ray index after compaction (it is a function of the index and its grid column).
     ray_all = dr.arange(mi.UInt32, batch.n_rays)
-    d_all = -dr.gather(mi.Vector3f, dirs.r_hat, j_all)
+    d_all = -dr.gather(mi.Vector3f, dirs.r_hat, column_direction(col_all, dirs))
     pi = scene.ray_intersect_preliminary(
-        mi.Ray3f(launch_rays(ray_all, j_all, dirs, launch_offset_m), d_all), coherent=True)
+        mi.Ray3f(launch_rays(ray_all, col_all, dirs, launch_offset_m), d_all), coherent=True)
     t, prim, valid = pi.t, pi.prim_index, pi.is_valid()
     dr.eval(t, prim, valid)
     clock.lap("primary_casts", t, prim, valid)
@@ -156,8 +156,9 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         if n_hits == 0:
             break
         if state is None:
-            j = dr.gather(mi.UInt32, j_all, idx)
-            origin = launch_rays(idx, j, dirs, launch_offset_m)
+            col = dr.gather(mi.UInt32, col_all, idx)
+            j = column_direction(col, dirs)
+            origin = launch_rays(idx, col, dirs, launch_offset_m)
             d = -dr.gather(mi.Vector3f, dirs.r_hat, j)
             u1 = dr.gather(mi.Vector3f, dirs.theta_hat, j)
             u2 = dr.gather(mi.Vector3f, dirs.phi_hat, j)

@@ -12,8 +12,11 @@ import json
 import subprocess
 import sys
 
-HEAVY = ("cadquery", "matplotlib", "trimesh", "xarray", "mitsuba", "drjit")
-NOT_FOR_RCS = ("cadquery", "matplotlib", "trimesh", "xarray", "scipy", "dask", "pandas")
+#: pydantic: typer 0.29 builds a pydantic TypeAdapter for every option of the invoked command
+#: (its import and schemas cost 0.1-0.2 s per start); pyproject.toml keeps typer below 0.29.
+HEAVY = ("cadquery", "matplotlib", "trimesh", "xarray", "mitsuba", "drjit", "pydantic")
+NOT_FOR_RCS = ("cadquery", "matplotlib", "trimesh", "xarray", "scipy", "dask", "pandas",
+               "pydantic")
 
 
 def imported_after(code: str) -> set[str]:
