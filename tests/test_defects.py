@@ -329,18 +329,145 @@ def test_campaign_with_plate_defects_and_unchanged_fingerprints():
         CampaignConfig(realizations=4, seed=1, seam_gap_m=0.2).validate()
 
 
-@pytest.mark.slow
+# --- STEP of defect plates (geometry.cad.defect_shape) ---------------------------------------
+
+#: The B-spline surfaces' fit tolerance and the free-form tessellation's chordal deflection
+#: (geometry.cad: 1 µm each), restated here as the numbers the tests hold them to.
+FIT_TOL_M = 1e-6
+TESS_TOL_M = 1e-6
+#: A zone (peak to valley) measured on a tessellation of the STEP surface: its vertices lie on
+#: the surface, which is within FIT_TOL_M of the shape; the surface peaks at most TESS_TOL_M
+#: above its nearest triangle, so each extreme is missed by ≤ TESS_TOL_M + FIT_TOL_M.
+ZONE_TOL_M = 2 * (TESS_TOL_M + FIT_TOL_M)
+
+
+def _triangle_zone_pv(apex, a, b, normal, w_of_bary, n=300) -> float:
+    """Peak to valley (m) of the deformed triangle apex + u a + v b + w n about its
+    area-weighted least-squares (orthogonal) plane: equal-area sub-triangles of an n-grid, plane
+    by the midpoint rule, extremes over the grid's vertices and centroids (numpy only)."""
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    keep = i + j <= n
+    corners = np.stack([i[keep], j[keep]], axis=1) / n
+    up = i + j <= n - 1
+    down = i + j <= n - 2
+    cen = np.concatenate([np.stack([i[up] + 1 / 3, j[up] + 1 / 3], axis=1),
+                          np.stack([i[down] + 2 / 3, j[down] + 2 / 3], axis=1)]) / n
+
+    def surface(uv):
+        b1, b2 = uv[:, 0], uv[:, 1]
+        w = w_of_bary(1 - b1 - b2, b1, b2)
+        return apex + b1[:, None] * a + b2[:, None] * b + w[:, None] * normal
+
+    pc = surface(cen)
+    c = pc.mean(axis=0)
+    nrm = np.linalg.eigh((pc - c).T @ (pc - c))[1][:, 0]
+    h = np.concatenate([surface(corners), pc]) @ nrm
+    return float(h.max() - h.min())
+
+
+def _bow_formula(sagitta_m):
+    return lambda b0, b1, b2: 27.0 * sagitta_m * b0 * b1 * b2  # the bow's definition
+
+
+def test_step_of_bowed_plates_is_one_smooth_face_per_plate(tmp_path):
+    """Bow: three valid B-spline faces (not 3072 facets), edges straight lines shared by the
+    plates, the surface through the bow's formula to the fit tolerance."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from geometry.cad import defect_shape, distance_to_shape_m
+    from geometry.io import write_step
+
+    h, l_m = 3e-4, 0.1
+    shape = defect_shape(Trihedral(), Defects(bow_m=(h,) * 3))
+    assert BRepCheck_Analyzer(shape.wrapped).IsValid()
+    assert [f.geomType() for f in shape.Faces()] == ["BSPLINE"] * 3
+    # sewn: 3 fold lines shared by two plates each + 3 outer edges, all straight (w = 0 there)
+    assert [e.geomType() for e in shape.Edges()] == ["LINE"] * 6
+    # points of the bow's definition on plate xy (apex 0, legs l along x and y, normal +z)
+    rng = np.random.default_rng(1)
+    b1, b2 = rng.uniform(size=(2, 400))
+    inside = b1 + b2 < 1
+    b1, b2 = b1[inside], b2[inside]
+    w = 27 * h * (1 - b1 - b2) * b1 * b2
+    pts = np.stack([l_m * b1, l_m * b2, w], axis=1)
+    assert distance_to_shape_m(shape, pts).max() <= FIT_TOL_M
+    path = tmp_path / "bow.step"
+    write_step(shape, path)
+    # the faceted export of issue 13 took 7.5 MB; three faces take kilobytes
+    assert path.stat().st_size < 100_000
+
+
+def test_step_of_a_square_bow_and_a_flatness_zone_follow_the_deformation():
+    """Square plates (w = H sin πu sin πv, not a polynomial: the fit has knots) and a flatness
+    zone (w ≠ 0 on the outer edges, which follow the plate) lie within the fit tolerance of
+    the defect mesh's vertices (the deformation's exact values), and every edge lies on its
+    face (edge tolerances ≤ the fit tolerance)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from geometry.cad import defect_shape, distance_to_shape_m
+
+    for target, d in ((Trihedral(square=True), Defects(bow_m=(3e-4,) * 3)),
+                      (Trihedral(), Defects(flatness_m=3e-4, seed=3)),
+                      (Trihedral(square=True), Defects(flatness_m=3e-4, seed=3,
+                                                       seam_gap_m=1e-3))):
+        shape = defect_shape(target, d)
+        assert BRepCheck_Analyzer(shape.wrapped).IsValid()
+        assert [f.geomType() for f in shape.Faces()] == ["BSPLINE"] * 3
+        assert max(BRep_Tool.Tolerance_s(e.wrapped) for e in shape.Edges()) <= FIT_TOL_M * 1e3
+        v, _, _ = defect_arrays(target, d)
+        sample = np.random.default_rng(2).choice(len(v), 300, replace=False)
+        assert distance_to_shape_m(shape, v[sample]).max() <= FIT_TOL_M, target
+
+
+def test_rough_plates_stay_faceted_in_step():
+    from geometry.cad import defect_shape
+
+    d = Defects(roughness_rq_m=5e-6, corr_m=20e-3, seed=1)
+    shape = defect_shape(Trihedral(), d, subdivisions=4)
+    # one planar face per facet: 3 plates × 4² triangles
+    assert [f.geomType() for f in shape.Faces()] == ["PLANE"] * 48
+
+
 def test_step_round_trip_of_a_bowed_seam_cut_reflector(geometry_run, tmp_path):
-    """The CadQuery path: a faceted STEP (one face per facet, ~25 s) reads back with the same
-    flatness and seam gaps as the mesh it came from; rough plates are refused as STEP."""
+    """`geometry --out part.step` then `--mesh part.step --inspect`: the zone of the STEP's
+    bowed plates is the bow's peak to valley about its best-fit plane (computed here from the
+    definition on the seam-cut plate) to ZONE_TOL_M, and the seam gaps come back; rough plates
+    are refused as STEP."""
+    h, g, l_m = 3e-4, 1e-3, 0.1
     path = tmp_path / "part.step"
     code, _, err = geometry_run("--bow-mm", "0.3", "--seam-gap-mm", "1", "--out", path)
     assert code == 0, err
     code, out, err = geometry_run("--mesh", path, "--inspect", "--json")
     assert code == 0, err
     r = json.loads(out)
+    # plate xy cut G short of the x and y axes: apex (G, G), legs l − 2G along x and y
+    side = l_m - 2 * g
+    pv = _triangle_zone_pv(np.array([g, g, 0.0]), np.array([side, 0, 0]),
+                           np.array([0, side, 0]), np.array([0, 0, 1.0]), _bow_formula(h))
+    assert pv == pytest.approx(h, rel=1e-3)  # symmetric bow: the plane stays parallel
+    assert np.allclose(r["flatness_mm"], pv * 1e3, rtol=0, atol=ZONE_TOL_M * 1e3)
+    # the seam: edges straight, exact in the STEP: the mesh path's 1e-3
     assert np.allclose(r["seam_gap_mm"], 1.0, rtol=1e-3)
-    assert np.allclose(r["flatness_mm"], r["flatness_mm"][0]) and 0.2 < r["flatness_mm"][0] < 0.3
     code, _, err = geometry_run("--roughness-um", "5", "--corr-mm", "2", "--out",
                                 tmp_path / "rough.step")
     assert code == 2 and "--out" in err and not (tmp_path / "rough.step").exists()
+
+
+def test_step_round_trip_of_a_flatness_zone(tmp_path):
+    """A flatness-zone STEP measures back the zone of its deformation about the area-weighted
+    best-fit plane (from the plates' deformation fields on a fine grid) to ZONE_TOL_M."""
+    from geometry.cad import defect_shape
+    from geometry.defects import deformations
+    from geometry.io import read_model, write_step
+
+    t, d = Trihedral(), Defects(flatness_m=3e-4, seed=3)
+    path = tmp_path / "flat.step"
+    write_step(defect_shape(t, d), path)
+    r = _inspect(read_model(path, "mm"))
+    for k, dfm in enumerate(deformations(t, d)):
+        v = dfm.plate.vertices_m
+        expected = _triangle_zone_pv(
+            v[0], v[1] - v[0], v[2] - v[0], dfm.plate.normal,
+            lambda b0, b1, b2, dfm=dfm: dfm.smooth_w(np.stack([b1, b2], axis=1)))
+        assert r["flatness_mm"][k] == pytest.approx(expected * 1e3, abs=ZONE_TOL_M * 1e3)

@@ -31,8 +31,9 @@ from reports.commands.target_options import (
     target_from_options,
 )
 
-#: Largest faceted defect mesh written as STEP (one B-rep face per triangle; OpenCascade needs
-#: about 4 ms per face): rough plates go to STL/PLY/OBJ.
+#: Largest faceted defect mesh written as STEP: only rough plates are faceted (one B-rep face per
+#: triangle; OpenCascade needs about 4 ms per face) and go to STL/PLY/OBJ beyond this; bowed,
+#: flatness-zone and seam-cut plates are one B-spline face each (geometry.cad.defect_shape).
 MAX_STEP_FACETS = 20_000
 
 
@@ -77,13 +78,13 @@ def geometry(
                                    seed)
     choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                  fold_deg, radius, mesh, unit, defects=defects)
-    if fmt == "step" and choice.defects is not None:
+    if fmt == "step" and choice.defects is not None and choice.defects.roughness_rq_m > 0:
         from geometry.defects import grid_params, subdivisions_for
 
         n = subdivisions_for(choice.target, choice.defects)
         facets = 3 * len(grid_params(n, choice.target.square)[1])
         if facets > MAX_STEP_FACETS:
-            raise InputError("--out", f"STEP holds at most {MAX_STEP_FACETS} facets of defect "
+            raise InputError("--out", f"STEP holds at most {MAX_STEP_FACETS} facets of rough "
                              f"plates (this reflector has {facets}); write .stl, .ply or .obj",
                              str(out))
     if fmt == "step" and choice.target is None:
