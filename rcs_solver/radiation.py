@@ -37,6 +37,7 @@ remaining per-direction phase e^{2jk r̂·c} (reference at the reflector-frame o
 
 from __future__ import annotations
 
+import importlib
 import math
 
 import numpy as np
@@ -92,6 +93,12 @@ class Accumulator:
             self.mode = dr.ReduceMode.Expand
         else:
             self.mode = dr.ReduceMode.Auto
+        # LLVM: Dr.Jit's packet scatter (an 8-wide ArrayXf64 per hit; 30-40 % less time for the
+        # accumulation in a micro-benchmark, the same sums bit for bit). CUDA keeps one scatter
+        # per sum (not measured on a GPU here).
+        self.packets = not cuda
+        self.packet_type = (importlib.import_module(mi.Float64.__module__).ArrayXf64
+                            if self.packets else None)
         self.k_dev = [dr.opaque(mi.Float64, float(k)) for k in self.k]
         self.f_dev = [dr.opaque(mi.UInt32, f) for f in range(self.n_freq)]
 
@@ -147,13 +154,21 @@ class Accumulator:
                 s, c = dr.sincos(mi.Float(phase))
                 re = mi.Float64(amp * c)
                 im = mi.Float64(-amp * s)
-                base = ((base_j + self.f_dev[f]) * SLOT + bucket * (N_CHANNELS * 2))
-                for ch, pol in enumerate(pols):
+                terms = []
+                for pol in pols:
                     pol64 = mi.Float64(pol)
-                    dr.scatter_reduce(dr.ReduceOp.Add, self.buffer, re * pol64,
-                                      base + 2 * ch, active=visible, mode=self.mode)
-                    dr.scatter_reduce(dr.ReduceOp.Add, self.buffer, im * pol64,
-                                      base + 2 * ch + 1, active=visible, mode=self.mode)
+                    terms += [re * pol64, im * pol64]
+                if self.packets:
+                    # the 8 sums of one (direction, frequency, bucket) are consecutive: one
+                    # packet scatter of 8 float64 (index in units of 8) instead of 8 scatters
+                    block = (base_j + self.f_dev[f]) * N_BUCKETS + bucket
+                    dr.scatter_reduce(dr.ReduceOp.Add, self.buffer, self.packet_type(*terms),
+                                      block, active=visible, mode=self.mode)
+                else:
+                    base = ((base_j + self.f_dev[f]) * SLOT + bucket * (N_CHANNELS * 2))
+                    for slot, term in enumerate(terms):
+                        dr.scatter_reduce(dr.ReduceOp.Add, self.buffer, term, base + slot,
+                                          active=visible, mode=self.mode)
             if not lazy:
                 dr.eval(self.buffer)
 
