@@ -211,10 +211,20 @@ def ruze_checks(points, realizations: int, seed: int = 11) -> tuple[list, xr.Dat
     return checks, ds
 
 
-def tolerance_dataset(leg_m: float = 0.1, confidence: float = 0.95) -> xr.Dataset:
-    """The drawing-units tolerance table (rows, combined, ISO classes) as the report's table:
+def _table(columns: dict, caption: str, **attrs) -> xr.Dataset:
+    """A small 1-D dataset shown by the report as a table (figure_kind "table")."""
+    n = len(next(iter(columns.values())))
+    ds = xr.Dataset({k: ("row", list(v)) for k, v in columns.items()},
+                    coords={"row": np.arange(n)})
+    ds.attrs.update(figure_kind="table", caption=caption, **attrs)
+    return ds
+
+
+def tolerance_datasets(leg_m: float = 0.1, confidence: float = 0.95) -> dict[str, xr.Dataset]:
+    """The drawing-units tolerance table as three report tables (limits per defect; all defects
+    combined and the scaled-down set; ISO 2768 classes):
     :func:`validation.montecarlo.defect_tolerance.defect_tolerance_table` at l = ``leg_m``,
-    76–77 GHz, 1 dB, ``confidence`` guaranteed by the Clopper–Pearson bound."""
+    76–77 GHz, 1 dB, ``confidence`` guaranteed by the one-sided Clopper–Pearson bound."""
     from validation.montecarlo.defect_tolerance import (
         DefectToleranceConfig,
         defect_tolerance_table,
@@ -222,21 +232,60 @@ def tolerance_dataset(leg_m: float = 0.1, confidence: float = 0.95) -> xr.Datase
 
     table = defect_tolerance_table(DefectToleranceConfig(legs_m=(leg_m,), confidence=confidence,
                                                          classes=True))
-    rows = table["rows"]
-    ds = xr.Dataset({
-        "limit": ("row", [r["limit"] for r in rows], {"units": "see unit"}),
-        "worst_loss_db": ("row", [r["worst_loss_db"] for r in rows], {"units": "dB"}),
-        "confidence": ("row", [r["confidence"] for r in rows], {"units": "1"}),
-    }, coords={"defect": ("row", [r["defect"] for r in rows]),
-               "unit": ("row", [r["unit"] for r in rows])})
-    c = table["combined"][0] if table["combined"] else {}
-    ds.attrs.update(caption=f"Tolerance limits in a drawing's units, l = {leg_m:g} m, 76–77 GHz, "
-                            f"1 dB at confidence {confidence:g} (Clopper–Pearson guaranteed)",
-                    combined_loss_db=c.get("loss_db_at_confidence", float("nan")),
-                    combined_scale=c.get("scale", float("nan")),
-                    classes=json.dumps(table["classes"]),
-                    settings=json.dumps(table["settings"]))
-    return ds
+    rows, settings = table["rows"], table["settings"]
+
+    def also(r) -> str:
+        if "limit_deg" in r:
+            return f"{r['limit_deg']:.4f} deg"
+        if "limit_ra_um" in r:
+            return f"Ra {r['limit_ra_um']:.1f} um (LC {r['corr_mm']:g} mm)"
+        return ""
+
+    head = (f"l = {leg_m:g} m, 76–77 GHz, loss budget 1 dB (worst loss across the band), "
+            f"confidence {confidence:g}")
+    out = {"defects_tolerance": _table({
+        "defect": [r["defect"] for r in rows],
+        "statistic": [r["statistic"] for r in rows],
+        "limit": [float(f"{r['limit']:.4g}") for r in rows],
+        "unit": [r["unit"] for r in rows],
+        "also": [also(r) for r in rows],
+        "worst_loss_db": [round(r["worst_loss_db"], 3) for r in rows],
+        "confidence_guaranteed": [round(r["confidence"], 4) for r in rows],
+        "guarantee": [r["confidence_kind"] for r in rows],
+        "realizations": [r["realizations"] for r in rows],
+    }, f"Tolerance limits in a drawing's units, {head}: the largest spread of each defect, the "
+       f"others at nominal; a limit holds when the one-sided {settings['cp_level']:g} "
+       f"Clopper–Pearson lower bound of the fraction within budget reaches the confidence "
+       f"({settings['realizations']} realizations, all within budget, are needed for that)",
+       settings=json.dumps(settings))}
+    if table["combined"]:
+        c = table["combined"][0]
+        names = list(c["defects"])
+        out["defects_tolerance_combined"] = _table({
+            "set": ["every defect at its table limit",
+                    f"all limits × {c['scale']:.3g} (scaled down)"],
+            "limits": ["; ".join(f"{d} {c['limits'][d]:.4g} {c['units'][d]}" for d in names),
+                       "; ".join(f"{d} {c['scaled_limits'][d]:.4g} {c['units'][d]}"
+                                 for d in names)],
+            "loss_db_at_confidence": [round(c["loss_db_at_confidence"], 3),
+                                      float("nan") if c["scaled_loss_db_at_confidence"] is None
+                                      else round(c["scaled_loss_db_at_confidence"], 3)],
+            "confidence_guaranteed": [round(c["confidence"], 4), round(c["scaled_confidence"], 4)],
+        }, f"All defects at once, {head}: an independent Monte Carlo ({c['realizations']} "
+           f"realizations, seed {c['seed']}); at the table values the loss quantile exceeds the "
+           f"budget by {c['exceeds_budget_by_db']:.2f} dB, the scaled-down set meets it")
+    if table["classes"]:
+        k = table["classes"]
+        out["defects_tolerance_classes"] = _table({
+            "standard": [r["standard"] for r in k], "class": [r["class"] for r in k],
+            "quantity": [r["quantity"] for r in k],
+            "tolerance": [f"{r['value']:g} {r['unit']}" for r in k],
+            "worst_loss_db": [round(r["worst_loss_db"], 3) for r in k],
+            "meets_budget": ["yes" if r["meets_budget"] else "no" for r in k],
+            "basis": [r["basis"] for r in k],
+        }, f"ISO 2768 general-tolerance classes against the budget, {head} (the standards' "
+           f"published values, coded in validation.montecarlo.defect_tolerance)")
+    return out
 
 
 @suite("defects", "Plate defects: seam gaps vs the GO aperture, bow and flatness vs the "
@@ -269,7 +318,7 @@ def run(profile: str) -> SuiteResult:
         c, ds = ruze_checks(pts, 32)
         checks += c
         datasets["defects_ruze"] = ds
-        datasets["defects_tolerance"] = tolerance_dataset()
+        datasets.update(tolerance_datasets())
     # bad input is refused before any work (the geometry's own contract)
     refused = []
     for d in (Defects(seam_gap_m=0.06), Defects(bow_m=(0.02, 0, 0)),
