@@ -92,12 +92,12 @@ def mom_vs_true_q(
             "Q_hat": (
                 ("estimator", "sigma_phi_rad", "Q_true"),
                 np.nanmean(est, -1),
-                {"units": "1"},
+                {"units": "1", "long_name": "mean estimate of Q over the repetitions"},
             ),
             "Q_hat_sd": (
                 ("estimator", "sigma_phi_rad", "Q_true"),
                 np.nanstd(est, -1),
-                {"units": "1"},
+                {"units": "1", "long_name": "spread (sd) of the estimates of Q"},
             ),
         },
         coords={
@@ -220,10 +220,14 @@ def likelihood_curves(
             "likelihood_exact": (
                 ("snr_db", "Q"),
                 exact,
-                {"units": "1", "description": "peak-normalized"},
+                {"units": "1", "description": "peak-normalized",
+                 "long_name": "likelihood of Q, exact integral (peak-normalized)"},
             ),
-            "likelihood_riemann": (("snr_db", "delta_L", "Q"), riem, {"units": "1"}),
-            "posterior": (("snr_db", "Q"), post, {"units": "1", "description": "peak-normalized"}),
+            "likelihood_riemann": (("snr_db", "delta_L", "Q"), riem,
+                                   {"units": "1", "long_name": "likelihood of Q, Riemann sum "
+                                                               "over L (peak-normalized)"}),
+            "posterior": (("snr_db", "Q"), post, {"units": "1", "description": "peak-normalized",
+                                                  "long_name": "posterior of Q (peak-normalized)"}),
             "rel_error_max_exact": ("snr_db", relerr_exact, {"units": "1"}),
             "rel_error_max_riemann": (("snr_db", "delta_L"), relerr_riem, {"units": "1"}),
         },
