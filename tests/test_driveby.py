@@ -275,12 +275,20 @@ def test_driveby_then_estimate_same_record(monkeypatch, capsys, tmp_path, quick_
     lo, hi = rec["Q_interval"]
     assert lo < rec["Q_hat"] < hi
     assert abs(rec["Q_hat_thesis_model"] - 0.9) > 0.5
+    # Q_interval adds the loss model's uncertainty (2 calibration units) to the noise's
+    n_lo, n_hi = rec["Q_interval_noise"]
+    assert lo <= n_lo < rec["Q_hat"] < n_hi <= hi and rec["loss_mean_rel_se"] > 0
+    # the density the preset's "auto" gave (leg 0.1 m would be 10; the file sets 5) is recorded
+    assert rec["rays_per_wavelength"] == 5 and rec["rays_per_wavelength_rule"] == "configured"
+    assert ds["loss_samples_extended_member"].dims == ("calibration_extended",)
+    assert set(np.unique(ds["loss_samples_extended_member"].values)) <= {0, 1}
     run2 = isolated_cli(monkeypatch, capsys, estimate_cmd, "estimate")
     code, stdout, err = run2("--input", out, "--json")
     assert code == 0, err
     est = json.loads(stdout)
-    assert set(est) == {"method", "Q_hat", "interval", "n"}
+    assert set(est) == {"method", "Q_hat", "interval", "n", "interval_noise", "loss_mean_rel_se"}
     assert est["Q_hat"] == pytest.approx(rec["Q_hat"]) and est["interval"] == rec["Q_interval"]
+    assert est["interval_noise"] == rec["Q_interval_noise"]
     code, _, err = run2("--input", out, "--json", "--noise-std", "0.1")
     assert code == 2 and "--noise-std" in err
 
@@ -306,6 +314,7 @@ def test_deploy_table(monkeypatch, capsys, tmp_path, quick_file):
         assert r["false_alarms_per_1e6_km_bound"] == pytest.approx(1.0, rel=1e-12)
         assert r["false_alarm_target_met"] == (r["false_alarms_per_1e6_km"] <= 1.0)
         assert r["calibration_patterns"] == 2 and r["road_patterns"] == 1
+        assert r["rays_per_wavelength"] == 5.0  # the file's; the preset's auto gives 10 at 0.1 m
         assert r["q_se_after_1km"] ** 2 == pytest.approx(
             r["q_bias_after_1km"] ** 2 + r["q_sd_over_cars_after_1km"] ** 2 * (1 - 1 / 20),
             rel=1e-9)

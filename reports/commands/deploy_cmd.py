@@ -8,10 +8,15 @@ them, run :func:`validation.driveby.deploy.design_table`, print / write.
 (extra keys: miss_fraction, threshold_h, false_alarms_per_1e6_km_bound, n_cars, max_km,
 q_degraded, usable_reflectors, seed, q_bias_after_1km, q_sd_over_cars_after_1km,
 angular_tolerance_deg, linear_tolerance_mm, road_patterns, calibration_patterns,
-false_alarm_target_met) and
+false_alarm_target_met, rays_per_wavelength) and
 ``"notes"``: where classes share their ISO 2768-1 angular tolerance for a leg (also printed
 under the text table). ``--out designs.csv``: the same rows as CSV (last column
 ``cornercal_version``, so only cornercal's own table is ever replaced).
+
+``--workers N`` / ``--scheduler ADDRESS`` (:mod:`reports.commands.engine_options`): every
+distinct pattern solve of the table, then every design, runs as a task on Dask
+(:func:`validation.driveby.deploy.design_table`); neither option: all in this process, as
+before. The rows are the same (to the solver's float round-off).
 """
 
 from __future__ import annotations
@@ -26,13 +31,14 @@ from typing import Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.engine_options import SchedulerOpt, WorkersOpt, check_engine_options
 
 KEYS = ("leg_m", "spacing_m", "tolerance_class", "reflectors_per_km", "detection_km_mean",
         "detection_km_p95", "false_alarms_per_1e6_km", "q_se_after_1km", "miss_fraction",
         "threshold_h", "false_alarms_per_1e6_km_bound", "n_cars", "max_km", "q_degraded",
         "usable_reflectors", "seed", "q_bias_after_1km", "q_sd_over_cars_after_1km",
         "angular_tolerance_deg", "linear_tolerance_mm", "road_patterns", "calibration_patterns",
-        "false_alarm_target_met")
+        "false_alarm_target_met", "rays_per_wavelength")
 
 
 def _floats(option: str, text: str, lo: float, hi: float, unit: str) -> list[float]:
@@ -94,9 +100,14 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path | None, typer.Option("--out", help="designs.csv")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
         no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
+        workers: WorkersOpt = None,
+        scheduler: SchedulerOpt = None,
     ) -> None:
         """Simulate healthy and degraded drives per design; print the design table."""
         from reports.commands.driveby_cmd import load_config
+        from reports.commands.engine_options import engine_for
+
+        check_engine_options(workers, scheduler)
 
         legs = _floats("--leg", leg, 0.01, 2.0, "m")
         spacings = _floats("--spacing-m", spacing_m, 1.0, 1e5, "m")
@@ -135,11 +146,12 @@ def register(app: typer.Typer) -> None:
             if not no_progress:
                 typer.echo(f"[deploy] {msg}", err=True)
 
-        rows = design_table(cfg, legs, spacings, classes, q_alarm=q_alarm,
-                            false_alarms_per_1e6_km=false_alarms, seed=seed,
-                            q_degraded=q_degraded, n_cars=cars, max_km=max_km,
-                            n_patterns=patterns, calibration_patterns=calibration_patterns,
-                            progress=progress)
+        with engine_for(workers, scheduler):
+            rows = design_table(cfg, legs, spacings, classes, q_alarm=q_alarm,
+                                false_alarms_per_1e6_km=false_alarms, seed=seed,
+                                q_degraded=q_degraded, n_cars=cars, max_km=max_km,
+                                n_patterns=patterns, calibration_patterns=calibration_patterns,
+                                progress=progress)
         notes = shared_angular_notes(rows)
         if out is not None:
             from reports.atomic import atomic_path

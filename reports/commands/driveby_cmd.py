@@ -6,8 +6,16 @@ Thin layer: parse and check the options (SI handed on), run
 :mod:`validation.driveby.health`) and print the summary.
 
 ``--json``: ``{"out", "frames", "reflectors", "detections", "Q_hat", "Q_interval"}`` plus
+``Q_interval_noise`` (eq. 4.29's interval with p(L) taken as known; ``Q_interval`` adds the
+uncertainty of the loss model's mean, estimated from ``calibration_patterns`` units:
+:func:`validation.driveby.health.interval_with_loss_model`), ``loss_mean_rel_se``,
 ``Q_hat_thesis_model`` (the thesis's F = 1 model on the same data), ``alarm_reflector``
-(CUSUM, null if none), ``seed``, ``interp_error_db_max`` and ``seconds``.
+(CUSUM, null if none), ``seed``, ``interp_error_db_max``, ``rays_per_wavelength`` (and
+``rays_per_wavelength_rule``: how it was chosen) and ``seconds``.
+
+``--workers N`` / ``--scheduler ADDRESS`` (:mod:`reports.commands.engine_options`): the
+pattern solves (one per manufactured reflector) run as tasks on Dask; neither option: all in
+this process, as before. The numbers are the same (to the solver's float round-off).
 """
 
 from __future__ import annotations
@@ -22,9 +30,14 @@ from typing import Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.engine_options import SchedulerOpt, WorkersOpt, check_engine_options
 
 CONFIG_HELP = ("appendix-a, or a TOML file (validation/driveby/presets/appendix-a.toml has "
                "every key)")
+
+
+def _finite_or_none(v):
+    return float(v) if v is not None and math.isfinite(v) else None
 
 
 def overrides_from_options(km, q, propagation, leg, spacing_m, lane) -> dict:
@@ -93,9 +106,14 @@ def register(app: typer.Typer) -> None:
         lane: Annotated[int | None, typer.Option("--lane", help="1 = next to the ESL")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print the summary as JSON")] = False,
         no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
+        workers: WorkersOpt = None,
+        scheduler: SchedulerOpt = None,
     ) -> None:
         """Simulate a drive past the reflectors; write frame × reflector measurements."""
         from reports.atomic import atomic_path, check_writable
+        from reports.commands.engine_options import engine_for
+
+        check_engine_options(workers, scheduler)
 
         if seed < 0:
             raise InputError("--seed", "must be >= 0", seed)
@@ -115,12 +133,16 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"[driveby] {msg}", err=True)
 
         t0 = time.perf_counter()
-        ds = simulate.simulate_drive(cfg, seed, progress)
+        with engine_for(workers, scheduler):
+            ds = simulate.simulate_drive(cfg, seed, progress)
         progress("estimating Q from the drive")
         e = health.estimate_drive(ds, "extended")
         e_thesis = health.estimate_drive(ds, "thesis")
         cus = health.cusum_drive(ds, "extended")
-        ds.attrs.update(Q_hat=e.Q_hat, Q_interval_lo=e.interval[0], Q_interval_hi=e.interval[1])
+        noise = e.extra["interval_noise"]
+        ds.attrs.update(Q_hat=e.Q_hat, Q_interval_lo=e.interval[0], Q_interval_hi=e.interval[1],
+                        Q_interval_noise_lo=noise[0], Q_interval_noise_hi=noise[1],
+                        loss_mean_rel_se=e.extra["loss_mean_rel_se"])
         from validation.driveby.store import write_drive
 
         progress(f"writing {out} (frame x reflector, chunked, compressed)")
@@ -133,10 +155,14 @@ def register(app: typer.Typer) -> None:
             "detections": int(ds["detected"].sum()),
             "Q_hat": e.Q_hat,
             "Q_interval": [v if math.isfinite(v) else None for v in e.interval],
+            "Q_interval_noise": [v if math.isfinite(v) else None for v in noise],
+            "loss_mean_rel_se": _finite_or_none(e.extra["loss_mean_rel_se"]),
             "Q_hat_thesis_model": e_thesis.Q_hat,
             "alarm_reflector": cus["alarm_reflector"],
             "seed": seed,
             "interp_error_db_max": ds.attrs.get("interp_error_db_max"),
+            "rays_per_wavelength": ds.attrs.get("rays_per_wavelength"),
+            "rays_per_wavelength_rule": ds.attrs.get("rays_per_wavelength_rule"),
             "seconds": time.perf_counter() - t0,
         }
         if json_out:
@@ -145,6 +171,6 @@ def register(app: typer.Typer) -> None:
             lo, hi = e.interval
             typer.echo(f"{out}: {record['frames']} frames, {record['reflectors']} reflectors, "
                        f"{record['detections']} detections; Q_hat = {e.Q_hat:.4f} "
-                       f"[{lo:.4f}, {hi:.4f}] (thesis model: {e_thesis.Q_hat:.4f}); "
-                       f"alarm: {cus['alarm_reflector']}")
+                       f"[{lo:.4f}, {hi:.4f}] (noise only [{noise[0]:.4f}, {noise[1]:.4f}]; "
+                       f"thesis model: {e_thesis.Q_hat:.4f}); alarm: {cus['alarm_reflector']}")
         sys.stderr.flush()

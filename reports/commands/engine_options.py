@@ -1,7 +1,8 @@
 """``--workers N`` and ``--scheduler ADDRESS``: the options that put a command on Dask.
 
-Shared by ``montecarlo``, ``tolerance``, ``pattern`` and ``report``. Neither option: the work
-runs in this process, exactly as before (no server is started). ``--workers N``: a local
+Shared by ``montecarlo``, ``tolerance``, ``pattern``, ``report``, ``driveby`` and ``deploy``.
+Neither option: the work runs in this process, exactly as before (no server is started).
+``--workers N``: a local
 cluster of N worker processes (one per GPU with dask-cuda on a CUDA machine); ``--scheduler
 ADDRESS``: an existing cluster (``tcp://HOST:PORT`` or a scheduler file ``*.json``; see
 docs/distributed.md). :func:`check_engine_options` validates them before any work, and

@@ -21,6 +21,10 @@ the reflectors passed, with the drive's own loss-distribution draws and per-targ
 variances (:mod:`validation.driveby.health`); ``--model extended`` (default: range, aspect and
 road geometry known) or ``thesis`` (σ' = Q·L + n, F = 1). ``--method`` may then be omitted
 (or ``multi-target``); ``--loss``/``--loss-samples``/``--noise-std``/``--prior`` do not apply.
+Its ``interval`` includes the uncertainty of the loss model's mean (p(L) is estimated from the
+drive's ``calibration_patterns`` units; delta method,
+:func:`validation.driveby.health.interval_with_loss_model`); extra keys ``interval_noise`` (the
+noise-only interval of eq. 4.29, p(L) taken as known) and ``loss_mean_rel_se``.
 """
 
 from __future__ import annotations
@@ -195,7 +199,11 @@ def run_drive_estimate(input_path, method, model, conf=0.95, extra=()):
     from validation.driveby.store import read_drive
 
     # the frame x reflector file, read back block by block (only the reflectors in view)
-    return estimate_drive(read_drive(path), model, conf).as_json()
+    e = estimate_drive(read_drive(path), model, conf)
+    rel = e.extra["loss_mean_rel_se"]
+    return {**e.as_json(),
+            "interval_noise": [v if math.isfinite(v) else None for v in e.extra["interval_noise"]],
+            "loss_mean_rel_se": rel if math.isfinite(rel) else None}
 
 
 def register(app: typer.Typer) -> None:

@@ -15,7 +15,13 @@ Tables (units in brackets; defaults in ``presets/appendix-a.toml``):
   v: ISO 2768-1), sigma_dihedral [angle] and sigma_leg [length] (normal spreads when
   tolerance_class = none), sigma_pose_elevation, sigma_pose_azimuth, sigma_roll [angle]
   (installation), n_patterns (distinct manufactured reflectors solved), pattern_step [angle |
-  auto = λ/(4 l)], rays_per_wavelength;
+  auto = λ/(4 l)], rays_per_wavelength [rays per λ | auto: ray spacing Δ = l/256.8, the Δ/l of
+  l = 0.1 m at 10 rays/λ and 77 GHz, clamped to 2.5 … 10 rays/λ
+  (:func:`validation.driveby.reflectors.auto_rays_per_wavelength`; the preset's default: the
+  solver's tube integral is exact for the linear phase over a tube's footprint on a flat plate,
+  so the ray-grid error comes from the tubes cut by plate edges and scales as Δ/l — the same
+  Δ/l keeps the relative error of l = 0.1 m at 10 rays/λ, ±0.3 % of σ, at every leg, and a
+  solve costs ∝ l² (directions of the λ/(4l) grid) instead of ∝ l⁴)];
 - ``[radar]``: preset (a ``cornercal size`` preset or TOML file), height [length | auto],
   frame_rate [frequency], azimuth_fov, elevation_fov [angle | auto: the preset's scan],
   detection_range [length | auto], polarization (V | H), false_alarm_probability, health
@@ -44,7 +50,8 @@ PRESET_DIR = Path(__file__).parent / "presets"
 PRESETS = ("appendix-a",)
 
 # kind: ("q", dimension, lo, hi) quantity | ("qa", dimension, lo, hi) quantity or "auto"
-#       ("n", lo, hi) number | ("i", lo, hi) integer | ("s", choices) | ("s*",) any string
+#       ("n", lo, hi) number | ("na", lo, hi) number or "auto" | ("i", lo, hi) integer
+#       ("s", choices) | ("s*",) any string
 #       ("c",) complex as [re, im]
 INF = math.inf
 SCHEMA: dict[str, dict[str, tuple]] = {
@@ -69,7 +76,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "sigma_roll": ("q", "angle", 0.0, math.radians(10.0)),
         "n_patterns": ("i", 1, 256),
         "pattern_step": ("qa", "angle", math.radians(0.01), math.radians(5.0)),
-        "rays_per_wavelength": ("n", 2.0, 40.0),
+        "rays_per_wavelength": ("na", 2.0, 40.0),
     },
     "radar": {
         "preset": ("s*",),
@@ -144,13 +151,17 @@ def _value(where: str, spec: tuple, raw: object):
             raise InputError(where, f"must be between {spec[2]:g} and {spec[3]:g} (SI) "
                                     f"in {spec[1]} units", raw)
         return v
-    if kind in ("n", "i"):
+    if kind == "na" and raw == "auto":
+        return None
+    if kind in ("n", "na", "i"):
         if isinstance(raw, bool) or not isinstance(raw, int | float) or \
                 (kind == "i" and not isinstance(raw, int)):
-            raise InputError(where, f"must be {'an integer' if kind == 'i' else 'a number'} "
-                                    f"{spec[1]:g} … {spec[2]:g}", raw)
+            what = "an integer" if kind == "i" else "a number"
+            alt = ' or "auto"' if kind == "na" else ""
+            raise InputError(where, f"must be {what} {spec[1]:g} … {spec[2]:g}{alt}", raw)
         if not (math.isfinite(raw) and spec[1] <= raw <= spec[2]):
-            raise InputError(where, f"must be {spec[1]:g} … {spec[2]:g}", raw)
+            alt = ' or "auto"' if kind == "na" else ""
+            raise InputError(where, f"must be {spec[1]:g} … {spec[2]:g}{alt}", raw)
         return raw
     if kind == "s":
         if raw not in spec[1]:

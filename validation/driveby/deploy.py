@@ -29,12 +29,17 @@ errors and differ only in the legs.
   (``q_bias_after_1km`` and ``q_sd_over_cars_after_1km`` are its two parts; the bias is this
   road's: its few manufactured reflectors against the population the estimator assumes).
 - ``angular_tolerance_deg`` / ``linear_tolerance_mm``: the ISO 2768-1 limits the class gives
-  this leg (null for class none).
+  this leg (null for class none); ``rays_per_wavelength``: the solver density of its patterns
+  (the preset's ``"auto"``: spacing ∝ leg, :func:`reflectors.auto_rays_per_wavelength`).
+
+On a Dask campaign engine (``deploy --workers N`` / ``--scheduler``) the table's distinct
+patterns, then its designs, run as tasks (:func:`design_table`); in-process by default.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -153,28 +158,88 @@ def evaluate_design(cfg, leg_m, spacing_m, tolerance_class, *, q_alarm, q_degrad
         "max_km": float(max_km),
         "q_degraded": float(q_degraded),
         "usable_reflectors": int(n_t),
+        "rays_per_wavelength": float(echoes.info["rays_per_wavelength"]),
         "road_patterns": len(echoes.patterns),
         "calibration_patterns": len(echoes.calibration_patterns),
         "seed": int(seed),
     }
 
 
+def _design_patterns(cfg, leg_m, spacing_m, tolerance_class, seed, kw) -> list:
+    """The pattern requests of one design (:meth:`simulate.Populations.requests`): no solve."""
+    from validation.driveby.road import build_scene
+    from validation.radar.config import load as load_radar
+
+    c = _cfg_for(cfg, leg_m, spacing_m, tolerance_class, kw["max_km"], kw["q_alarm"],
+                 kw["false_alarms_per_1e6_km"], kw["n_patterns"], kw["calibration_patterns"])
+    scene = build_scene(c, load_radar(c.radar_preset_path))
+    return simulate.populations(c, scene, seed).requests(scene.freq_hz)
+
+
+def design_task(cfg, leg_m, spacing_m, tolerance_class, kw: dict, patterns: list,
+                ctx: dict | None = None) -> dict:
+    """One design on an engine's worker: ``patterns`` = ``[(key, θ grid, φ grid, S, solve s)]``
+    (solved once for the whole table, :func:`simulate.solve_patterns`) seed the worker's pattern
+    cache, then :func:`evaluate_design` runs exactly as in one process."""
+    from validation.montecarlo.tasks import _prepare_worker
+
+    _prepare_worker(ctx)
+    for key, th, ph, s, seconds in patterns:
+        if key not in simulate._PATTERN_CACHE:
+            simulate._PATTERN_CACHE[key] = reflectors.Pattern(th, ph, s, seconds)
+    return evaluate_design(cfg, leg_m, spacing_m, tolerance_class, **kw)
+
+
 def design_table(cfg, legs_m, spacings_m, classes, *, q_alarm, false_alarms_per_1e6_km, seed,
                  q_degraded=None, n_cars=200, max_km=20.0, n_patterns=None,
-                 calibration_patterns=None, progress=None):
-    """Every combination leg × spacing × class, in that nesting order."""
-    rows = []
-    for leg in legs_m:
-        for tc in classes:
-            for d in spacings_m:
-                if progress:
-                    progress(f"design leg {leg:g} m, class {tc}, spacing {d:g} m")
-                rows.append(evaluate_design(
-                    cfg, leg, d, tc, q_alarm=q_alarm,
-                    q_degraded=q_alarm if q_degraded is None else q_degraded,
-                    false_alarms_per_1e6_km=false_alarms_per_1e6_km, seed=seed, n_cars=n_cars,
-                    max_km=max_km, n_patterns=n_patterns,
-                    calibration_patterns=calibration_patterns, progress=progress))
+                 calibration_patterns=None, progress=None, engine=None):
+    """Every combination leg × spacing × class, in that nesting order.
+
+    ``engine`` (default: the current campaign engine, :func:`validation.montecarlo.engine.
+    current`): in-process, the designs run one after the other in this process (each pattern
+    solved when first needed and reused across spacings). On a Dask engine (``deploy --workers
+    N`` / ``--scheduler``) every distinct pattern of the table is one task (parameters only),
+    then every design is one task carrying the solved patterns it needs; the rows come back in
+    the same order and equal the in-process ones to the solver's float round-off (each design's
+    draws come from its own seed, not from the order in which tasks run).
+    """
+    from validation.montecarlo import engine as engines
+
+    eng = engines.current() if engine is None else engine
+    kw = {"q_alarm": q_alarm, "q_degraded": q_alarm if q_degraded is None else q_degraded,
+          "false_alarms_per_1e6_km": false_alarms_per_1e6_km, "seed": seed, "n_cars": n_cars,
+          "max_km": max_km, "n_patterns": n_patterns,
+          "calibration_patterns": calibration_patterns}
+    designs = [(leg, d, tc) for leg in legs_m for tc in classes for d in spacings_m]
+    if not getattr(eng, "distributed", False):
+        rows = []
+        for leg, d, tc in designs:
+            if progress:
+                progress(f"design leg {leg:g} m, class {tc}, spacing {d:g} m")
+            rows.append(evaluate_design(cfg, leg, d, tc, **kw, progress=progress))
+        return rows
+    needs = [_design_patterns(cfg, leg, d, tc, seed, kw) for leg, d, tc in designs]
+    simulate.solve_patterns([r for reqs in needs for r in reqs], progress, eng)
+    ctx = eng.worker_context()
+    items = []
+    for (leg, d, tc), reqs in zip(designs, needs, strict=True):
+        pats = []
+        for req in reqs:
+            key = simulate.pattern_key(*req)
+            p = simulate._PATTERN_CACHE[key]
+            pats.append((key, p.theta_rad, p.phi_rad, p.s, p.solve_seconds))
+        items.append((cfg, leg, d, tc, kw, pats, ctx))
+    if progress:
+        progress(f"{len(items)} designs on {eng.name}")
+    rows: list = [None] * len(items)
+    with warnings.catch_warnings():  # a design's patterns (~0.4 MB each) travel with its task
+        warnings.filterwarnings("ignore", message=".*[Ll]arge graph.*")
+        for done, (i, row) in enumerate(eng.map_unordered(design_task, items), start=1):
+            rows[i] = row
+            if progress:
+                leg, d, tc = designs[i]
+                progress(f"design leg {leg:g} m, class {tc}, spacing {d:g} m done ({done}/"
+                         f"{len(items)})")
     return rows
 
 

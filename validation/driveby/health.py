@@ -137,11 +137,101 @@ def arrays_from_dataset(ds) -> dict:
     }
 
 
+def loss_mean_uncertainty(samples, members=None, n_units: int | None = None
+                          ) -> tuple[float, float]:
+    """(se(μ̂_L)/μ̂_L, its degrees of freedom): how well the loss model's mean is known.
+
+    p(L) is estimated from ``n_units`` = K manufactured units (the calibration population),
+    each drawn with fresh installation poses: a two-stage sample — units from the
+    manufacturer's population, poses within a unit. With the unit means m_k (the draws of unit
+    ``members == k``) the variance of the estimated mean is s₁²/K, s₁² the sample variance of
+    the m_k, with K − 1 degrees of freedom (Cochran, *Sampling Techniques*, 3rd ed. 1977,
+    ch. 10, two-stage sampling, first-stage fraction negligible: it carries the pose Monte
+    Carlo noise at its right weight too). K = 1: the spread between units cannot be estimated
+    from one unit: (inf, 0). Without ``members`` (draws not labelled by unit): sd(L)/√K, which
+    counts the pose spread as if it were between units (larger in expectation).
+    """
+    raw = np.asarray(samples, float)
+    ok = np.isfinite(raw)
+    x = raw[ok]
+    if members is None:
+        k = int(n_units) if n_units is not None else int(x.size)
+        if k < 2 or x.size < 2:
+            return math.inf, 0.0
+        return float(x.std(ddof=1) / math.sqrt(k) / x.mean()), float(k - 1)
+    ids = np.asarray(members)[ok]
+    unit_means = np.array([x[ids == u].mean() for u in np.unique(ids)])
+    if unit_means.size < 2:
+        return math.inf, 0.0
+    return (float(unit_means.std(ddof=1) / math.sqrt(unit_means.size) / x.mean()),
+            float(unit_means.size - 1))
+
+
+def interval_with_loss_model(q_hat: float, interval_noise, rel_se_loss: float,
+                             conf: float = 0.95, dof_loss: float = math.inf
+                             ) -> tuple[float, float]:
+    """Q̂'s interval with the uncertainty of the loss model's mean added (delta method).
+
+    Q and L enter the likelihood only as the product Q L_i (eqs. 4.21, 4.29), so rescaling p(L)
+    by c rescales Q̂ by 1/c exactly, and an error ε in the mean of p(L) moves ln Q̂ by −ε/μ_L to
+    first order. The calibration draws are independent of the drive's noise, so the variances
+    of ln Q̂ add — for a quotient the relative variances add (delta method: Casella & Berger,
+    *Statistical Inference*, 2nd ed., Thm 5.5.24; GUM, JCGM 100:2008, §5.1.6):
+
+        u_c² = u_noise² + u_L²,  u_noise = ln(Q̂/lo)/z (lower side; ln(hi/Q̂)/z upper side),
+        u_L = se(μ̂_L)/μ̂_L,  z the normal quantile of ``conf``,
+
+    each side of the noise-only (likelihood-ratio) interval on its own. u_L is estimated from
+    K units (``dof_loss`` = K − 1 degrees of freedom), so the coverage factor is Student's t
+    at the Welch–Satterthwaite effective degrees of freedom ν = u_c⁴ / (u_L⁴/dof_loss) (GUM
+    Annex G.4, eq. G.2b; the noise part has ν = ∞): z when the noise dominates, t_{K−1} when
+    the loss model does. Returns (Q̂ e^{−k u_c,lo}, Q̂ e^{k u_c,hi}); an infinite
+    ``rel_se_loss`` gives [0, ∞), ``rel_se_loss = 0`` the noise-only interval.
+    """
+    from scipy.stats import norm, t
+
+    lo, hi = (float(v) for v in interval_noise)
+    if not (math.isfinite(q_hat) and q_hat > 0) or math.isnan(lo) or math.isnan(hi):
+        return lo, hi
+    if not math.isfinite(rel_se_loss):
+        return 0.0, math.inf
+    z = float(norm.ppf(0.5 + conf / 2.0))
+
+    def side(ln_half: float) -> float:
+        if not math.isfinite(ln_half):
+            return math.inf
+        u_n, u_l = ln_half / z, float(rel_se_loss)
+        u_c2 = u_n**2 + u_l**2
+        if u_l == 0.0 or not math.isfinite(dof_loss):
+            return z * math.sqrt(u_c2)
+        nu = u_c2**2 / (u_l**4 / dof_loss)
+        return float(t.ppf(0.5 + conf / 2.0, nu)) * math.sqrt(u_c2)
+
+    down = side(math.log(q_hat / lo) if lo > 0 else math.inf)
+    up = side(math.log(hi / q_hat) if math.isfinite(hi) else math.inf)
+    return q_hat * math.exp(-down), q_hat * math.exp(up)
+
+
+def drive_loss_mean_uncertainty(ds, model: str) -> tuple[float, float]:
+    """:func:`loss_mean_uncertainty` of a drive's loss draws of ``model``; (0, inf) when the
+    road's reflectors are the calibration population itself (``road_pool = "calibration"``,
+    the suite's correctly specified case: the estimator's p(L) is then exactly the road's)."""
+    if ds.attrs.get("road_pool") == "calibration":
+        return 0.0, math.inf
+    member = f"loss_samples_{model}_member"
+    members = ds[member].values if member in ds else None
+    n_units = int(ds.sizes["calibration_pattern"]) if "calibration_pattern" in ds.sizes else None
+    return loss_mean_uncertainty(ds[f"loss_samples_{model}"].values, members, n_units)
+
+
 def estimate_drive(ds, model: str = "extended", conf: float | None = None):
     """Q̂ and its interval from a drive Dataset (:class:`validation.estimators.bayes.Estimate`).
 
     The extended model is fitted twice: the second time with the noise variances evaluated at
-    the first Q̂ (the weights stay independent of the data within each fit).
+    the first Q̂ (the weights stay independent of the data within each fit). ``interval`` is
+    eq. 4.29's likelihood-ratio interval (the noise's) widened by the uncertainty of the loss
+    model's mean (:func:`interval_with_loss_model`); ``extra``: ``interval_noise`` (p(L) taken
+    as known) and ``loss_mean_rel_se``.
     """
     arrays = arrays_from_dataset(ds)
     conf = float(ds.attrs.get("confidence", 0.95)) if conf is None else conf
@@ -154,7 +244,12 @@ def estimate_drive(ds, model: str = "extended", conf: float | None = None):
         arrays["q_variance"] = max(e.Q_hat, 1e-3)
         _, yb, var = target_statistics(arrays, sig, det, model)
         e = estimate_q(yb, var, loss, conf)
-    return dataclasses.replace(e, n=n_used(arrays, det, sig, model))
+    rel, dof = drive_loss_mean_uncertainty(ds, model)
+    both = interval_with_loss_model(e.Q_hat, e.interval, rel, conf, dof)
+    return dataclasses.replace(
+        e, n=n_used(arrays, det, sig, model), interval=both,
+        interval_kind=f"{e.interval_kind} and the loss model's mean (delta method)",
+        extra={"interval_noise": e.interval, "loss_mean_rel_se": rel, "loss_mean_dof": dof})
 
 
 def n_used(arrays: dict, detected, sigma_measured, model: str) -> int:

@@ -52,6 +52,53 @@ ISO2768_LINEAR_MM = (
 )
 CLASSES = ("f", "m", "c", "v")
 
+#: Speed of light (m/s), for the wavelength of the auto ray density.
+C0_M_PER_S = 299_792_458.0
+#: The auto ray density's reference case: l = 0.1 m at 10 rays/λ and 77 GHz, where the solver's
+#: ray-grid noise was measured (±0.3 % of σ, docs/validation.md §1) and the non_orth suite's
+#: tolerance on a loss (6e-3) was set.
+AUTO_REFERENCE = {"leg_m": 0.1, "rays_per_wavelength": 10.0, "freq_hz": 77e9}
+#: Ray spacing over leg of the reference: λ(77 GHz) / (10 × 0.1 m) = 1/256.8.
+AUTO_SPACING_OVER_LEG = C0_M_PER_S / AUTO_REFERENCE["freq_hz"] / (
+    AUTO_REFERENCE["rays_per_wavelength"] * AUTO_REFERENCE["leg_m"])
+#: Bounds of the auto density (rays per λ): never finer than the project's default 10, never
+#: coarser than 2.5 (a tube of at most 0.4 λ: a guard, below which the Δ/l argument is not
+#: checked).
+AUTO_RAYS_PER_WAVELENGTH_MIN = 2.5
+AUTO_RAYS_PER_WAVELENGTH_MAX = 10.0
+
+
+def auto_rays_per_wavelength(leg_m: float, freq_hz: float) -> float:
+    """Solver ray density (rays per λ) whose spacing scales with the leg: Δ = l / 256.8.
+
+    The solver's tube integral is exact for the linear phase across a tube's footprint on a flat
+    plate (:mod:`rcs_solver.radiation`), so on flat-plate reflectors its ray-grid error comes
+    from the tubes that plate edges cut: ~ perimeter × Δ over the aperture area, a relative
+    error ∝ Δ/l. Keeping Δ/l at the reference's (l = 0.1 m, 10 rays/λ, 77 GHz:
+    :data:`AUTO_SPACING_OVER_LEG`) keeps its relative error at every leg, while the rays per
+    direction stay ∝ (l/Δ)² = constant — a pattern on the λ/(4l) grid then costs ∝ l² (its
+    directions) instead of ∝ l⁴. Clamped to [:data:`AUTO_RAYS_PER_WAVELENGTH_MIN`,
+    :data:`AUTO_RAYS_PER_WAVELENGTH_MAX`]: 10 rays/λ at l ≤ 0.1 m (finer Δ/l is not bought),
+    2.5 at l ≥ 0.4 m (there Δ/l is below the reference's). 77 GHz: 10 at 0.1 m, 5.0 at 0.2 m,
+    3.33 at 0.3 m.
+    """
+    wavelength_m = C0_M_PER_S / float(freq_hz)
+    rpw = wavelength_m / (AUTO_SPACING_OVER_LEG * float(leg_m))
+    return float(min(AUTO_RAYS_PER_WAVELENGTH_MAX, max(AUTO_RAYS_PER_WAVELENGTH_MIN, rpw)))
+
+
+def rays_per_wavelength_for(refl: dict, freq_hz: float) -> tuple[float, str]:
+    """(rays per λ, how it was chosen) for a ``[reflectors]`` table (``None`` = auto)."""
+    given = refl["rays_per_wavelength"]
+    if given is not None:
+        return float(given), "configured"
+    rpw = auto_rays_per_wavelength(refl["leg"], freq_hz)
+    raw = C0_M_PER_S / freq_hz / (AUTO_SPACING_OVER_LEG * refl["leg"])
+    bound = ("" if math.isclose(raw, rpw, rel_tol=1e-12) else
+             f", clamped to {AUTO_RAYS_PER_WAVELENGTH_MIN:g} … {AUTO_RAYS_PER_WAVELENGTH_MAX:g}")
+    return rpw, (f"auto: ray spacing = leg / {1 / AUTO_SPACING_OVER_LEG:.2f} (the spacing/leg "
+                 f"of l = 0.1 m at 10 rays/λ, 77 GHz) = {raw:.3f} rays/λ{bound}")
+
 
 def iso2768_tolerances(leg_m: float, tolerance_class: str) -> tuple[float, float]:
     """(± angular tolerance in rad, ± linear tolerance in m) for a leg of ``leg_m``."""

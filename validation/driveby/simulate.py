@@ -85,8 +85,14 @@ def health_profile(cfg, car_x_m: np.ndarray) -> np.ndarray:
     return q0 + (q1 - q0) * frac
 
 
+def pattern_key(m, freq_hz, th, ph, rpw) -> tuple:
+    """The cache key of one pattern: the manufactured reflector, frequency, grid, ray density."""
+    return (m, float(freq_hz), float(th[0]), float(th[-1]), int(th.size), float(ph[0]),
+            float(ph[-1]), int(ph.size), float(rpw))
+
+
 def _pattern(m, freq_hz, th, ph, rpw, progress):
-    key = (m, freq_hz, th[0], th[-1], th.size, ph[0], ph[-1], ph.size, rpw)
+    key = pattern_key(m, freq_hz, th, ph, rpw)
     if key not in _PATTERN_CACHE:
         if progress:
             progress(f"solving a reflector pattern: {th.size} x {ph.size} directions, legs "
@@ -94,6 +100,54 @@ def _pattern(m, freq_hz, th, ph, rpw, progress):
                      f"{', '.join(f'{math.degrees(v):.3f}' for v in m.dihedral_errors_rad)} deg")
         _PATTERN_CACHE[key] = reflectors.solve_pattern(m, freq_hz, th, ph, rpw)
     return _PATTERN_CACHE[key]
+
+
+def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
+                 ctx: dict | None = None) -> dict:
+    """One manufactured reflector's pattern, on an engine's worker: parameters in (legs m,
+    dihedral errors rad, frequency Hz, the θ and φ grids rad, rays per λ), S out
+    (``{"s": (n_θ, n_φ, 2, 2) complex, m; "solve_seconds"}``); the worker meshes it itself."""
+    from validation.montecarlo.tasks import _prepare_worker
+
+    _prepare_worker(ctx)
+    m = reflectors.Manufactured(tuple(map(float, legs_m)), tuple(map(float, dihedral_errors_rad)))
+    pat = reflectors.solve_pattern(m, freq_hz, np.asarray(theta_rad), np.asarray(phi_rad), rpw)
+    return {"s": pat.s, "solve_seconds": pat.solve_seconds}
+
+
+def solve_patterns(requests, progress=None, engine=None) -> int:
+    """Solve the patterns of ``requests`` (``(m, freq_hz, θ grid, φ grid, rays per λ)`` each)
+    that are not yet cached, as tasks on ``engine`` (default: the current campaign engine,
+    :func:`validation.montecarlo.engine.current`), and cache them; returns how many were solved.
+
+    In-process (no ``--workers`` / ``--scheduler``) nothing is done here: :func:`prepare` solves
+    each pattern when it first needs it, exactly as without an engine. On a Dask engine one task
+    per manufactured reflector carries its parameters (never a mesh); the patterns equal the
+    in-process ones to the solver's float round-off (its float64 sums are atomic adds whose
+    order varies with the threads: ~4e-15 relative, also between two in-process runs).
+    """
+    from validation.montecarlo import engine as engines
+
+    eng = engines.current() if engine is None else engine
+    if not getattr(eng, "distributed", False):
+        return 0
+    todo: dict = {}
+    for m, freq_hz, th, ph, rpw in requests:
+        key = pattern_key(m, freq_hz, th, ph, rpw)
+        if key not in _PATTERN_CACHE and key not in todo:
+            todo[key] = (m, freq_hz, np.asarray(th), np.asarray(ph), rpw)
+    if not todo:
+        return 0
+    if progress:
+        progress(f"solving {len(todo)} reflector patterns on {eng.name}")
+    ctx = eng.worker_context()
+    keys = list(todo)
+    items = [(m.legs_m, m.dihedral_errors_rad, f, th, ph, rpw, ctx)
+             for m, f, th, ph, rpw in todo.values()]
+    for i, out in eng.map_unordered(pattern_task, items):
+        _, _, th, ph, _ = todo[keys[i]]
+        _PATTERN_CACHE[keys[i]] = reflectors.Pattern(th, ph, out["s"], out["solve_seconds"])
+    return len(todo)
 
 
 def angular_window(scene: road.Scene, refl_cfg: dict, step_rad: float):
@@ -116,6 +170,68 @@ def _co_polar(pattern, theta, phi, a):
     s = pattern(np.clip(theta, pattern.theta_rad[0], pattern.theta_rad[-1]),
                 np.clip(phi, pattern.phi_rad[0], pattern.phi_rad[-1]))
     return np.einsum("ni,nij,nj->n", a, s, a)
+
+
+@dataclass
+class Populations:
+    """A drive's manufactured reflectors and installation draws, before anything is solved."""
+
+    theta_grid: np.ndarray
+    phi_grid: np.ndarray
+    step_rad: float
+    rays_per_wavelength: float
+    rays_rule: str
+    perfect: reflectors.Manufactured
+    manufactured: list  # the road's pool
+    calibration_manufactured: list  # the loss model's own population
+    poses: np.ndarray
+    pattern_id: np.ndarray
+    road_pool: str
+    rng_interp: np.random.Generator
+
+    def requests(self, freq_hz: float) -> list:
+        """Every pattern the drive needs: ``(m, freq_hz, θ grid, φ grid, rays per λ)``."""
+        own = [] if self.road_pool == "calibration" else self.calibration_manufactured
+        return [(m, freq_hz, self.theta_grid, self.phi_grid, self.rays_per_wavelength)
+                for m in [self.perfect, *self.manufactured, *own]]
+
+
+def populations(cfg, scene: road.Scene, seed: int, manufacturing_seed: int | None = None,
+                calibration_seed: int | None = None, road_pool: str = "own") -> Populations:
+    """The seeded draws of :func:`prepare` (see there), the pattern grid and the ray density.
+
+    Cheap (no solve): :func:`validation.driveby.deploy.design_table` uses it to list every
+    pattern of a design table before solving them all on an engine.
+    """
+    refl_cfg = cfg["reflectors"]
+    if road_pool not in ("own", "calibration"):
+        raise ValueError("road_pool must be 'own' or 'calibration'")
+    ss = np.random.SeedSequence(seed)
+    # spawn(4): the first three children are those of spawn(3) (seeded runs stay as they were)
+    rng_man, rng_pose, rng_interp, rng_cal_man = (np.random.default_rng(s) for s in ss.spawn(4))
+    if manufacturing_seed is not None:
+        rng_man = np.random.default_rng(np.random.SeedSequence(manufacturing_seed).spawn(3)[0])
+    if calibration_seed is not None:
+        rng_cal_man = np.random.default_rng(np.random.SeedSequence(calibration_seed).spawn(4)[3])
+    lam = propagation.c / scene.freq_hz
+    step = refl_cfg["pattern_step"] or lam / (4.0 * refl_cfg["leg"])
+    th_grid, ph_grid = angular_window(scene, refl_cfg, step)
+    n_refl = scene.n_reflectors
+    n_cal = int(cfg["estimation"]["calibration_patterns"])
+    cal_manufactured = reflectors.draw_manufactured(rng_cal_man, n_cal, refl_cfg)
+    poses = reflectors.draw_poses(rng_pose, n_refl, refl_cfg)
+    if road_pool == "own":
+        n_pool = min(refl_cfg["n_patterns"], n_refl)
+        manufactured = reflectors.draw_manufactured(rng_man, n_pool, refl_cfg)
+        pattern_id = np.arange(n_refl) % n_pool
+    else:
+        manufactured = cal_manufactured
+        pattern_id = rng_pose.integers(0, n_cal, n_refl)
+    rpw, rule = reflectors.rays_per_wavelength_for(refl_cfg, scene.freq_hz)
+    leg = refl_cfg["leg"]
+    perfect = reflectors.Manufactured((leg, leg, leg), (0.0, 0.0, 0.0))
+    return Populations(th_grid, ph_grid, step, rpw, rule, perfect, manufactured,
+                       cal_manufactured, poses, pattern_id, road_pool, rng_interp)
 
 
 def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
@@ -145,33 +261,13 @@ def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
     scene = road.build_scene(cfg, radar)
     refl_cfg, prop = cfg["reflectors"], cfg["propagation"]
     pol = cfg["radar"]["polarization"]
-    if road_pool not in ("own", "calibration"):
-        raise ValueError("road_pool must be 'own' or 'calibration'")
-    ss = np.random.SeedSequence(seed)
-    # spawn(4): the first three children are those of spawn(3) (seeded runs stay as they were)
-    rng_man, rng_pose, rng_interp, rng_cal_man = (np.random.default_rng(s) for s in ss.spawn(4))
-    if manufacturing_seed is not None:
-        rng_man = np.random.default_rng(np.random.SeedSequence(manufacturing_seed).spawn(3)[0])
-    if calibration_seed is not None:
-        rng_cal_man = np.random.default_rng(np.random.SeedSequence(calibration_seed).spawn(4)[3])
-    lam = propagation.c / scene.freq_hz
-    step = refl_cfg["pattern_step"] or lam / (4.0 * refl_cfg["leg"])
-    th_grid, ph_grid = angular_window(scene, refl_cfg, step)
-    n_refl = scene.n_reflectors
-    n_cal = int(cfg["estimation"]["calibration_patterns"])
-    cal_manufactured = reflectors.draw_manufactured(rng_cal_man, n_cal, refl_cfg)
-    poses = reflectors.draw_poses(rng_pose, n_refl, refl_cfg)
-    if road_pool == "own":
-        n_pool = min(refl_cfg["n_patterns"], n_refl)
-        manufactured = reflectors.draw_manufactured(rng_man, n_pool, refl_cfg)
-        pattern_id = np.arange(n_refl) % n_pool
-    else:
-        manufactured = cal_manufactured
-        pattern_id = rng_pose.integers(0, n_cal, n_refl)
-    rpw = refl_cfg["rays_per_wavelength"]
+    pop = populations(cfg, scene, seed, manufacturing_seed, calibration_seed, road_pool)
+    th_grid, ph_grid, rpw = pop.theta_grid, pop.phi_grid, pop.rays_per_wavelength
+    manufactured, cal_manufactured = pop.manufactured, pop.calibration_manufactured
+    poses, pattern_id, step = pop.poses, pop.pattern_id, pop.step_rad
     t0 = time.perf_counter()
-    leg = refl_cfg["leg"]
-    perfect = reflectors.Manufactured((leg, leg, leg), (0.0, 0.0, 0.0))
+    solve_patterns(pop.requests(scene.freq_hz), progress)  # on a Dask engine: all at once
+    perfect = pop.perfect
     nominal = _pattern(perfect, scene.freq_hz, th_grid, ph_grid, rpw, progress)
     pool = [_pattern(m, scene.freq_hz, th_grid, ph_grid, rpw, progress) for m in manufactured]
     cal_pool = pool if road_pool == "calibration" else [
@@ -185,12 +281,13 @@ def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
                                  f" ({th_grid.size} points)",
             "pattern_phi_deg": f"{math.degrees(ph_grid[0]):.3f}:{math.degrees(ph_grid[-1]):.3f}"
                                f" ({ph_grid.size} points)",
-            "pattern_step_deg": math.degrees(step), "pattern_solve_seconds": solve_s}
+            "pattern_step_deg": math.degrees(step), "pattern_solve_seconds": solve_s,
+            "rays_per_wavelength": rpw, "rays_per_wavelength_rule": pop.rays_rule}
     if measure_interpolation:
         if progress:
             progress("measuring the pattern interpolation error against direct solves")
         info.update(reflectors.interpolation_error(pool[0], manufactured[0], scene.freq_hz,
-                                                   rpw, rng_interp))
+                                                   rpw, pop.rng_interp))
     frame, refl = road.in_view(scene)
     if frame.size == 0:
         from geometry.errors import InputError
@@ -244,7 +341,9 @@ def calibration_samples(echoes: Echoes, rng: np.random.Generator, n: int) -> dic
     mean of σ_true/σ_nominal with the extended likelihood's weights (see
     :mod:`validation.driveby.health`); ``thesis``: σ_true/σ_ideal at one random frame of a pass
     in free space (the seed's L_total with the vehicle-position loss: aspect included, fixed per
-    target).
+    target). ``extended_member`` / ``thesis_member``: the calibration unit of each draw (what
+    :func:`validation.driveby.health.loss_mean_rel_se` needs: the model's mean is known only
+    as well as K units pin it).
     """
     from validation.driveby import health
 
@@ -269,7 +368,9 @@ def calibration_samples(echoes: Echoes, rng: np.random.Generator, n: int) -> dic
         r = s / echoes.sigma_nominal[sel]
         ext[i] = np.sum(w[used] * r[used]) / np.sum(w[used]) if used.any() else np.nan
         thesis[i] = s[pick[i]] / echoes.sigma_ideal_m2
-    return {"extended": ext[np.isfinite(ext)], "thesis": thesis}
+    ok = np.isfinite(ext)
+    return {"extended": ext[ok], "thesis": thesis,
+            "extended_member": ids[ok], "thesis_member": ids}
 
 
 def drive_dataset(echoes: Echoes, detected, sigma_measured, seed: int,
@@ -332,6 +433,11 @@ def drive_dataset(echoes: Echoes, detected, sigma_measured, seed: int,
                                        {**u, "long_name": "loss factor draws, extended model"})
         ds["loss_samples_thesis"] = ("calibration_thesis", calibration["thesis"],
                                      {**u, "long_name": "loss factor draws, thesis model"})
+        for model, dim in (("extended", "calibration_extended"), ("thesis", "calibration_thesis")):
+            if f"{model}_member" in calibration:
+                ds[f"loss_samples_{model}_member"] = (
+                    dim, np.asarray(calibration[f"{model}_member"], np.int32),
+                    {**u, "long_name": "calibration_pattern (unit) of each loss draw"})
     from rcs_solver.api import git_commit, package_version
 
     values = {t: {k: (str(v) if isinstance(v, complex) else v) for k, v in kv.items()}

@@ -17,7 +17,12 @@ Quick profile (closed forms and statistical laws, plus one short drive for the f
 * Brook–Evans ARL of the CUSUM against a direct simulation of Page's recursion — 4 SE;
 * the radar equation of the drive against eq. 2.13 (``required_rcs_m2``) — float64 rounding;
 * one short drive: the standardized residuals of σ_measured about Q σ_true F⁴ A (high-SNR
-  frames) have mean 0 within 4/√n.
+  frames) have mean 0 within 4/√n;
+* the auto ray density (``rays_per_wavelength = "auto"``, Δ = l/256.8): the solver's triple
+  bounce of l = 0.3 m class-m reflectors (3.33 rays/λ) against exact PO
+  (:mod:`validation.laws.aperture`) at 9 directions of the drive's window — the non_orth
+  suite's tolerance (6e-3 on L), which the same Δ/l carries over; the full profile adds
+  l = 0.5 m at the 2.5 rays/λ floor.
 
 Full profile adds Monte Carlo drives with known Q (a fixed calibration population of
 manufactured reflectors installed on the road as i.i.d. draws — member and pose — of the p(L)
@@ -45,6 +50,8 @@ from validation.driveby import measurement, propagation
 SEED = 20261215
 N_SE = 4.0
 SRC_FRESNEL = "Fresnel by complex Snell's law (Born & Wolf §1.5), explicit four-path sum"
+SRC_APERTURE = ("validation.laws.aperture: exact PO of the triple bounce by polygon clipping and "
+                "Gauss quadrature (no solver code)")
 
 
 def _fresnel_snell(psi, eps, pol):
@@ -470,6 +477,94 @@ def interpolation_check() -> list:
                              "criterion (10 → 20 rays/λ: 0.02 dB)")]
 
 
+#: Legs of the auto-density check: 0.3 m (3.33 rays/λ, Δ/l of the reference) and 0.5 m (the
+#: 2.5 rays/λ floor: Δ/l below the reference's).
+AUTO_DENSITY_LEGS_M = (0.3, 0.5)
+
+
+def auto_density_comparison(leg_m: float, n_units: int = 3, tolerance_class: str = "m",
+                            seed: int = SEED) -> dict:
+    """Solver triple bounce at the auto ray density against exact PO, in the drive's window.
+
+    ``n_units`` reflectors manufactured to ``tolerance_class`` (ISO 2768-1: dihedral errors and
+    legs uniform within the limits of this leg) and the perfect one, solved at
+    :func:`validation.driveby.reflectors.auto_rays_per_wavelength` on 3 × 3 directions at 10,
+    50 and 90 % of the drive's angular window (appendix-a, this leg); the exact PO model
+    :mod:`validation.laws.aperture` (polygon clipping and quadrature, no solver code) at the
+    same directions. Returns the max |L_solver − L_model| (L = σ₃/σ₃,perfect at the same
+    direction, VV and HH), the max relative error of the perfect reflector's σ₃, the density
+    and the number of comparisons.
+    """
+    from geometry import build_mesh
+    from geometry.targets import Trihedral
+    from rcs_solver import solve
+    from validation.driveby import reflectors, road, simulate
+    from validation.driveby.config import load
+    from validation.laws import aperture
+    from validation.radar.config import load as load_radar
+
+    cfg = load("appendix-a").with_overrides({("reflectors", "leg"): leg_m,
+                                             ("reflectors", "tolerance_class"): tolerance_class})
+    scene = road.build_scene(cfg, load_radar(cfg.radar_preset_path))
+    f = scene.freq_hz
+    th_w, ph_w = simulate.angular_window(scene, cfg["reflectors"], c / f / (4.0 * leg_m))
+    frac = np.array([0.1, 0.5, 0.9])
+    th = th_w[0] + frac * (th_w[-1] - th_w[0])
+    ph = ph_w[0] + frac * (ph_w[-1] - ph_w[0])
+    rpw = reflectors.auto_rays_per_wavelength(leg_m, f)
+    units = reflectors.draw_manufactured(np.random.default_rng(seed), n_units,
+                                         cfg["reflectors"])
+
+    def solver_o3(legs, errs):
+        ds = solve(build_mesh(Trihedral(legs_m=legs, dihedral_errors_rad=errs)), f, th, ph,
+                   rays_per_wavelength=rpw)
+        s3 = ds.sigma_order_m2.sel(order="3").isel(freq=0).values  # theta, phi, rx, tx
+        return np.stack([s3[..., 0, 0], s3[..., 1, 1]], axis=-1)
+
+    def model_o3(legs, errs):
+        t = Trihedral(legs_m=legs, dihedral_errors_rad=errs)
+        return np.array([[np.diag(aperture.triple_bounce_sigma_m2(t, f, a, b)).real
+                          for b in ph] for a in th])
+
+    perfect = ((leg_m,) * 3, (0.0, 0.0, 0.0))
+    ref_s, ref_m = solver_o3(*perfect), model_o3(*perfect)
+    worst = 0.0
+    for u in units:
+        ls = solver_o3(u.legs_m, u.dihedral_errors_rad) / ref_s
+        lm = model_o3(u.legs_m, u.dihedral_errors_rad) / ref_m
+        worst = max(worst, float(np.abs(ls - lm).max()))
+    return {"max_abs_dL": worst, "perfect_rel_error": float(np.abs(ref_s / ref_m - 1).max()),
+            "rays_per_wavelength": rpw, "comparisons": int(n_units * th.size * ph.size * 2),
+            "theta_deg": np.degrees(th), "phi_deg": np.degrees(ph)}
+
+
+def auto_density_checks(legs_m=AUTO_DENSITY_LEGS_M) -> list:
+    """:func:`auto_density_comparison` at each leg of ``legs_m`` as checks (~2 s each)."""
+    from validation.suites.non_orth_suite import GRID_NOISE_L
+
+    out = []
+    for leg in legs_m:
+        r = auto_density_comparison(leg)
+        where = (f"θ {r['theta_deg'][0]:.1f}–{r['theta_deg'][-1]:.1f}°, φ "
+                 f"{r['phi_deg'][0]:.1f}–{r['phi_deg'][-1]:.1f}°")
+        reason = ("the tube integral is exact for the linear phase over a flat footprint, so "
+                  "the grid error comes from tubes cut by plate edges, ∝ Δ/l; the auto density "
+                  "keeps Δ/l ≤ that of l = 0.1 m at 10 rays/λ, where the solver's ray-grid "
+                  "noise is ±0.3 % of σ (±0.6 % on a ratio of two: the non_orth tolerance), "
+                  "so the same tolerance holds")
+        out.append(check_close(
+            f"auto ray density, l = {leg:g} m ({r['rays_per_wavelength']:.2f} rays/λ), 3 "
+            f"class-m reflectors × 9 directions of the drive's window ({where}): max |L_solver "
+            "− L_exact PO|, triple bounce, VV and HH", r["max_abs_dL"], 0.0, GRID_NOISE_L,
+            unit="1 (σ₃/σ₃,perfect)", source=SRC_APERTURE, note=reason))
+        out.append(check_close(
+            f"auto ray density, l = {leg:g} m: perfect reflector's σ₃ vs exact PO at the same 9 "
+            "directions, max relative error", r["perfect_rel_error"], 0.0, 3e-3, unit="1",
+            source=SRC_APERTURE, note="±0.3 %: the ray-grid noise of σ at the reference Δ/l "
+                                      "(l = 0.1 m, 10 rays/λ; docs/validation.md §1)"))
+    return out
+
+
 def detection_distance_figure() -> dict:
     from validation.driveby import deploy
     from validation.driveby.config import load
@@ -502,6 +597,9 @@ def run(profile: str) -> SuiteResult:
         + radar_equation_check()
     drive_checks, figures = drive_checks_and_figures(rng)
     checks += drive_checks
+    # the auto ray density: l = 0.3 m in both profiles (~2 s), the 2.5 rays/λ floor in full
+    checks += auto_density_checks(AUTO_DENSITY_LEGS_M[:1] if profile == "quick"
+                                  else AUTO_DENSITY_LEGS_M)
     if profile == "full":
         mc, _ = monte_carlo_checks(rng)
         checks += mc + interpolation_check()
