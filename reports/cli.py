@@ -12,6 +12,7 @@ one Typer app below. Whatever goes wrong, the user sees one line on stderr namin
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 from typing import Annotated
@@ -117,5 +118,40 @@ def main(argv: list[str] | None = None) -> None:
     sys.exit(result if isinstance(result, int) else 0)
 
 
+def _exit_code(exc: SystemExit) -> int:
+    if exc.code is None:
+        return 0
+    return exc.code if isinstance(exc.code, int) else 1
+
+
+def entry() -> None:
+    """The ``cornercal`` console script: :func:`main`, then a quick exit.
+
+    When the command has used Dr.Jit (every solve), the interpreter's teardown spends 0.05–0.1 s
+    in Dr.Jit's and Mitsuba's shutdown (freeing the allocation cache, joining the LLVM worker
+    threads) after everything is written: the process then ends with ``os._exit`` once stdout
+    and stderr are flushed. Safe because every output is complete before a command returns
+    (atomic writes, temporary folders in ``with`` blocks), Dr.Jit writes its kernel cache when it
+    compiles, and no Dask cluster can be alive (the quick exit is skipped whenever
+    ``distributed`` was imported). ``CORNERCAL_FULL_EXIT=1`` keeps the normal teardown. Tests
+    call :func:`main` itself, which never exits this way.
+    """
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = _exit_code(exc)
+    quick = ("drjit" in sys.modules and "distributed" not in sys.modules
+             and not os.environ.get("CORNERCAL_FULL_EXIT"))
+    if quick:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # a closed pipe: the normal path reports it
+            sys.exit(code)
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    main()
+    entry()

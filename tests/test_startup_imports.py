@@ -48,3 +48,19 @@ def test_rcs_json_loads_only_the_solver():
     loaded = imported_after(run_main("rcs", "--json", "--leg", "0.03"))
     assert {"mitsuba", "drjit"} <= loaded
     assert not loaded & set(NOT_FOR_RCS), loaded & set(NOT_FOR_RCS)
+
+
+def test_console_script_quick_exit_keeps_output_and_exit_codes():
+    """The console script ends with os._exit after a solve (reports.cli.entry): its JSON must be
+    complete on stdout and its exit codes those of main (0; 2 with one line for bad input)."""
+    from rcs_solver.bench import cli_command
+
+    ok = subprocess.run([*cli_command(), "rcs", "--json", "--leg", "0.03",
+                         "--theta-deg", "40:60:10"], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    records = json.loads(ok.stdout)
+    assert len(records) == 3 and all(r["VV_m2"] > 0 for r in records)
+    bad = subprocess.run([*cli_command(), "rcs", "--json", "--leg", "-1"], capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert len(bad.stderr.strip().splitlines()) == 1 and "--leg" in bad.stderr
