@@ -124,8 +124,42 @@ def _exit_code(exc: SystemExit) -> int:
     return exc.code if isinstance(exc.code, int) else 1
 
 
+def _skip_mitsuba_ad_integrators() -> None:
+    """Let ``mitsuba.set_variant`` skip (re)loading Mitsuba's Python AD integrators.
+
+    ``set_variant`` re-imports ``mitsuba.python.ad.integrators`` (path-replay and projective
+    integrators for differentiable rendering, their ``@dr.syntax`` functions parsed from source):
+    0.06–0.07 s of every command's start, for renderers cornercal never calls (it only casts
+    rays). A meta-path finder gives that one module an empty body in the console-script process
+    alone; :func:`main` (tests, library use) and Dask workers load Mitsuba in full.
+    ``CORNERCAL_FULL_MITSUBA=1`` turns it off. Mitsuba is pinned (pyproject.toml), and
+    ``mitsuba/python/ad/__init__.py`` is the only importer of the module.
+    """
+    import importlib.abc
+    import importlib.util
+
+    if os.environ.get("CORNERCAL_FULL_MITSUBA"):
+        return
+
+    class _EmptyModule(importlib.abc.Loader):
+        def create_module(self, spec):
+            return None
+
+        def exec_module(self, module) -> None:
+            module.__doc__ = "skipped by cornercal's console script (reports.cli)"
+
+    class _SkipIntegrators(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "mitsuba.python.ad.integrators":
+                return importlib.util.spec_from_loader(name, _EmptyModule())
+            return None
+
+    sys.meta_path.insert(0, _SkipIntegrators())
+
+
 def entry() -> None:
-    """The ``cornercal`` console script: :func:`main`, then a quick exit.
+    """The ``cornercal`` console script: :func:`main` without Mitsuba's AD integrators
+    (:func:`_skip_mitsuba_ad_integrators`), then a quick exit.
 
     When the command has used Dr.Jit (every solve), the interpreter's teardown spends 0.05–0.1 s
     in Dr.Jit's and Mitsuba's shutdown (freeing the allocation cache, joining the LLVM worker
@@ -136,6 +170,7 @@ def entry() -> None:
     ``distributed`` was imported). ``CORNERCAL_FULL_EXIT=1`` keeps the normal teardown. Tests
     call :func:`main` itself, which never exits this way.
     """
+    _skip_mitsuba_ad_integrators()
     try:
         main()
         code = 0
