@@ -252,6 +252,10 @@ def timed_solve(mesh, theta_rad, phi_rad, freq_hz=REF_FREQ_HZ, rays_per_waveleng
 def run_benchmark(quick: bool = False, variant: str | None = None,
                   with_pattern: bool = True) -> dict:
     """The benchmark record. ``quick`` shrinks every case (for smoke tests, not for figures)."""
+    # Whole commands first, before this process has solved anything: a parent that holds a
+    # warm Dr.Jit (its allocation cache, its worker threads) made the child's 91-direction cut
+    # 0.15 s slower (0.82 s against 0.67 s, idle), which is not what a user's shell sees.
+    cli = cli_figures(quick)
     chosen = variant_mod.select_variant(variant)
     from rcs_solver.api import DEFAULT_MAX_RAYS_CUDA, DEFAULT_MAX_RAYS_LLVM
 
@@ -302,24 +306,36 @@ def run_benchmark(quick: bool = False, variant: str | None = None,
         scaling.append({"kind": "directions", "leg_m": leg, "n_directions": side * side,
                         "rays": s["rays"], "hits": s["hits"], "seconds": s["seconds"]})
     record["scaling"] = scaling
-    record.update(issue12_figures(quick=quick))
+    record.update(issue12_figures(quick=quick, cli=cli))
     return record
 
 
-def issue12_figures(quick: bool = False) -> dict:
-    """The whole-command and in-process figures of issue 12 (see the module docstring)."""
-    from geometry.io import read_model, write_mesh
-
-    load_before = os.getloadavg()[0]
+def cli_figures(quick: bool = False) -> dict:
+    """``cli_help_s``, ``cli_single_s``, ``cli_cut91_s``: whole commands in fresh subprocesses
+    (median of :data:`REPEATS`), and the load average before them."""
     repeats = 1 if quick else REPEATS
     leg = 0.03 if quick else REF_LEG_M
-    out = {
+    load_before = os.getloadavg()[0]
+    return {
+        "load_before": load_before,
         "cli_help_s": cli_seconds(["--help"], repeats),
         "cli_single_s": cli_seconds(["rcs", "--json", "--leg", str(leg)], repeats),
         "cli_cut91_s": cli_seconds(["rcs", "--json", "--leg", str(leg), "--theta-deg",
                                     "0:90:15" if quick else "0:90:1", "--phi-deg", "45"],
                                    repeats),
     }
+
+
+def issue12_figures(quick: bool = False, cli: dict | None = None) -> dict:
+    """The whole-command and in-process figures of issue 12 (see the module docstring);
+    ``cli``: :func:`cli_figures` measured earlier (measured here when None)."""
+    from geometry.io import read_model, write_mesh
+
+    cli = dict(cli_figures(quick) if cli is None else cli)
+    load_before = cli.pop("load_before")
+    repeats = 1 if quick else REPEATS
+    leg = 0.03 if quick else REF_LEG_M
+    out = dict(cli)
     ref = cut91_seconds(_trihedral(leg), repeats, quick)
     out["inprocess_cut91_s"] = ref["seconds"]
     with tempfile.TemporaryDirectory(prefix="cornercal-bench-") as tmp:
