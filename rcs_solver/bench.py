@@ -306,7 +306,7 @@ def run_benchmark(quick: bool = False, variant: str | None = None,
         scaling.append({"kind": "directions", "leg_m": leg, "n_directions": side * side,
                         "rays": s["rays"], "hits": s["hits"], "seconds": s["seconds"]})
     record["scaling"] = scaling
-    record.update(issue12_figures(quick=quick, cli=cli))
+    record.update(issue12_figures(cli, quick=quick))
     return record
 
 
@@ -326,12 +326,12 @@ def cli_figures(quick: bool = False) -> dict:
     }
 
 
-def issue12_figures(quick: bool = False, cli: dict | None = None) -> dict:
+def issue12_figures(cli: dict, quick: bool = False) -> dict:
     """The whole-command and in-process figures of issue 12 (see the module docstring);
-    ``cli``: :func:`cli_figures` measured earlier (measured here when None)."""
+    ``cli``: :func:`cli_figures`, measured before the process solved anything."""
     from geometry.io import read_model, write_mesh
 
-    cli = dict(cli_figures(quick) if cli is None else cli)
+    cli = dict(cli)
     load_before = cli.pop("load_before")
     repeats = 1 if quick else REPEATS
     leg = 0.03 if quick else REF_LEG_M

@@ -287,15 +287,15 @@ def direction_columns(plan: DirectionPlan, d0: int, d1: int) -> Columns:
 class Batch:
     """A contiguous slice of the global ray index space ``[ray_start, ray_stop)``.
 
-    It touches directions ``dir_start .. dir_stop-1``; ``skip_first`` rays of the first of them
-    were already traced by the previous batch (a direction may straddle batches).
+    It touches directions ``dir_start .. dir_stop-1``; a direction, and a grid column, may
+    straddle two batches (:func:`batch_directions` starts a straddling column where the batch
+    starts).
     """
 
     ray_start: int
     ray_stop: int
     dir_start: int
     dir_stop: int
-    skip_first: int
 
     @property
     def n_rays(self) -> int:
@@ -315,7 +315,7 @@ def batches(plan: DirectionPlan, max_rays: int) -> Iterator[Batch]:
         stop = min(total, start + max_rays)
         d0 = int(np.searchsorted(ends, start, side="right"))
         d1 = int(np.searchsorted(plan.first_ray, stop, side="left"))
-        yield Batch(start, stop, d0, d1, int(start - plan.first_ray[d0]))
+        yield Batch(start, stop, d0, d1)
         start = stop
 
 
@@ -353,14 +353,9 @@ def batch_directions(plan: DirectionPlan, batch: Batch) -> BatchDirections:
 
     s = slice(batch.dir_start, batch.dir_stop)
     cols = direction_columns(plan, batch.dir_start, batch.dir_stop)
-    # global first ray of every column, then the columns that overlap [ray_start, ray_stop)
-    within = np.cumsum(cols.count) - cols.count
-    first_dir = plan.first_ray[cols.direction]
-    seg_dir_start = np.concatenate([[0], np.flatnonzero(np.diff(cols.direction)) + 1])
-    base = np.zeros(len(cols.count), dtype=np.int64)
-    base[seg_dir_start] = within[seg_dir_start]
-    base = np.maximum.accumulate(base)
-    col_first = first_dir + within - base
+    # global first ray of every column (columns are in launch order from the batch's first
+    # direction on), then the columns that overlap [ray_start, ray_stop)
+    col_first = plan.first_ray[batch.dir_start] + np.cumsum(cols.count) - cols.count
     col_stop = col_first + cols.count
     use = (col_stop > batch.ray_start) & (col_first < batch.ray_stop)
     skip = np.maximum(batch.ray_start - col_first[use], 0)

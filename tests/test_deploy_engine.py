@@ -9,20 +9,10 @@ import math
 import pytest
 
 from tests.conftest import isolated_cli
+from tests.test_driveby import QUICK_TOML
 
-# a tiny design: 1.5 km road, one road pattern and two calibration units on a 2° grid at 5
-# rays/λ, 20 cars
-TINY_TOML = """
-[road]
-length = "1.5 km"
-[reflectors]
-n_patterns = 1
-pattern_step = "2 deg"
-rays_per_wavelength = 5
-[estimation]
-calibration_samples = 300
-calibration_patterns = 2
-"""
+# a tiny design: the fast scenario of test_driveby (1.5 km road, one road pattern and two
+# calibration units on a 2° grid at 5 rays/λ), 20 cars
 DEPLOY_ARGS = ["--q-alarm", "0.8", "--false-alarms-per-1e6-km", "1", "--leg", "0.1,0.12",
                "--spacing-m", "100,300", "--tolerance-class", "m", "--cars", "20",
                "--max-km", "1.5", "--json", "--no-progress", "--seed", "4"]
@@ -53,7 +43,7 @@ def _same(a, b, where="") -> None:
 @pytest.fixture(scope="module")
 def tiny_file(tmp_path_factory):
     p = tmp_path_factory.mktemp("deploy") / "tiny.toml"
-    p.write_text(TINY_TOML)
+    p.write_text(QUICK_TOML)
     return p
 
 
