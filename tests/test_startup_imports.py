@@ -51,15 +51,26 @@ def test_rcs_json_loads_only_the_solver():
 
 
 def test_console_script_quick_exit_keeps_output_and_exit_codes():
-    """The console script ends with os._exit after a solve (reports.cli.entry): its JSON must be
-    complete on stdout and its exit codes those of main (0; 2 with one line for bad input)."""
+    """The console script ends with os._exit after a solve (reports.cli.entry) and runs without
+    Mitsuba's AD integrators: its JSON must be complete on stdout, its physics intact and its
+    exit codes those of main (0; 2 with one line for bad input).
+
+    Physics: the triple bounce of a triangular trihedral at boresight is σ = 4π l⁴/(3 λ²)
+    (eq. 2.2 at boresight); tolerance 1 % of σ, about three times the solver's ray-grid noise at
+    10 rays/λ (±0.3 %, docs/validation.md §1), far below a 1 dB error."""
+    import math
+
     from rcs_solver.bench import cli_command
 
-    ok = subprocess.run([*cli_command(), "rcs", "--json", "--leg", "0.03",
-                         "--theta-deg", "40:60:10"], capture_output=True, text=True, timeout=120)
+    ok = subprocess.run([*cli_command(), "rcs", "--json", "--leg", "0.1", "--orders", "3",
+                         "--theta-deg", f"{math.degrees(math.acos(1 / math.sqrt(3)))!r},60"],
+                        capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stderr
     records = json.loads(ok.stdout)
-    assert len(records) == 3 and all(r["VV_m2"] > 0 for r in records)
+    assert len(records) == 2 and all(r["VV_m2"] > 0 for r in records)
+    lam = 299_792_458.0 / 77e9
+    closed = 4 * math.pi * 0.1**4 / (3 * lam**2)
+    assert abs(records[0]["VV_m2"] / closed - 1) < 0.01, records[0]["VV_m2"]
     bad = subprocess.run([*cli_command(), "rcs", "--json", "--leg", "-1"], capture_output=True,
                          text=True, timeout=120)
     assert bad.returncode == 2 and bad.stdout == ""
