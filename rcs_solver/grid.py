@@ -342,6 +342,41 @@ class BatchDirections:
     col_first: object
 
 
+@dataclass
+class DirectionValues:
+    """The per-direction values of a set of rays (lazy Dr.Jit gathers, made once per kernel
+    and shared by the tracer and the radiation)."""
+
+    r_hat: object
+    theta_hat: object
+    phi_hat: object
+    u0_m: object
+    v0_m: object
+    du_m: object
+    dv_m: object
+
+
+def direction_values(dirs: BatchDirections, j) -> DirectionValues:
+    """r̂, θ̂, φ̂, u0, v0, du, dv of local directions ``j`` (lazy gathers)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    return DirectionValues(
+        dr.gather(mi.Vector3f, dirs.r_hat, j), dr.gather(mi.Vector3f, dirs.theta_hat, j),
+        dr.gather(mi.Vector3f, dirs.phi_hat, j), dr.gather(mi.Float, dirs.u0_m, j),
+        dr.gather(mi.Float, dirs.v0_m, j), dr.gather(mi.Float, dirs.du_m, j),
+        dr.gather(mi.Float, dirs.dv_m, j))
+
+
+def column_values(dirs: BatchDirections, col):
+    """(j, iu, iv, first) of columns ``col`` (lazy gathers)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    return (dr.gather(mi.UInt32, dirs.col_dir, col), dr.gather(mi.UInt32, dirs.col_iu, col),
+            dr.gather(mi.UInt32, dirs.col_iv, col), dr.gather(mi.UInt32, dirs.col_first, col))
+
+
 def _vec3(mi, a: np.ndarray):
     a32 = np.ascontiguousarray(a, dtype=np.float32)
     return mi.Vector3f(mi.Float(a32[:, 0]), mi.Float(a32[:, 1]), mi.Float(a32[:, 2]))
@@ -402,23 +437,21 @@ def column_direction(col, dirs: BatchDirections):
     return dr.gather(mi.UInt32, dirs.col_dir, col)
 
 
-def launch_rays(ray, col, dirs: BatchDirections, launch_offset_m):
+def launch_rays(ray, col, dirs: BatchDirections, launch_offset_m, values=None):
     """Origins (centred frame) of the rays with local indices ``ray`` in columns ``col``.
 
+    ``values``: the :class:`DirectionValues` of the columns' directions when the caller has
+    them already (else they are gathered here).
     ``launch_offset_m`` (an opaque Dr.Jit Float): distance R_off of the launch plane from the
     bounding-sphere centre along r̂. The ray direction is ``-r̂[j]``, j the column's direction.
     Pure arithmetic on the per-column and per-direction arrays (lazy: it fuses into whichever
     kernel uses it).
     """
-    import drjit as dr
     import mitsuba as mi
 
-    j = dr.gather(mi.UInt32, dirs.col_dir, col)
-    iu = dr.gather(mi.UInt32, dirs.col_iu, col)
-    iv = dr.gather(mi.UInt32, dirs.col_iv, col) + (ray - dr.gather(mi.UInt32, dirs.col_first, col))
-    u = dr.gather(mi.Float, dirs.u0_m, j) + mi.Float(iu) * dr.gather(mi.Float, dirs.du_m, j)
-    v = dr.gather(mi.Float, dirs.v0_m, j) + mi.Float(iv) * dr.gather(mi.Float, dirs.dv_m, j)
-    r_hat = dr.gather(mi.Vector3f, dirs.r_hat, j)
-    th = dr.gather(mi.Vector3f, dirs.theta_hat, j)
-    ph = dr.gather(mi.Vector3f, dirs.phi_hat, j)
-    return mi.Point3f(r_hat * launch_offset_m + th * u + ph * v)
+    j, iu, iv, first = column_values(dirs, col)
+    iv = iv + (ray - first)
+    vals = direction_values(dirs, j) if values is None else values
+    u = vals.u0_m + mi.Float(iu) * vals.du_m
+    v = vals.v0_m + mi.Float(iv) * vals.dv_m
+    return mi.Point3f(vals.r_hat * launch_offset_m + vals.theta_hat * u + vals.phi_hat * v)

@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from rcs_solver.grid import direction_values
 from rcs_solver.tracer import Hits
 
 #: Accumulator layout per (direction, frequency): order bucket (4) × channel (4) × re/im (2).
@@ -61,11 +62,18 @@ def order_bucket(order: int) -> int:
     return min(order, N_BUCKETS) - 1
 
 
-def _sinc(z):
+#: Below this |z| the sinc product takes z = ±SINC_TINY: float32 sin(z) = z exactly there, so
+#: sin z / z = 1 to the last bit, and the product of two such z stays a normal float32.
+SINC_TINY = 1e-15
+
+
+def _sinc_product(z1, z2):
+    """sinc(z1)·sinc(z2) = sin z1 sin z2 / (z1 z2) with one division (float32)."""
     import drjit as dr
 
-    small = dr.abs(z) < 1e-3
-    return dr.select(small, 1.0 - z * z * (1.0 / 6.0), dr.sin(z) / dr.select(small, 1.0, z))
+    z1 = dr.select(dr.abs(z1) < SINC_TINY, SINC_TINY, z1)
+    z2 = dr.select(dr.abs(z2) < SINC_TINY, SINC_TINY, z2)
+    return dr.sin(z1) * dr.sin(z2) / (z1 * z2)
 
 
 class Accumulator:
@@ -114,21 +122,20 @@ class Accumulator:
 
         j, visible = hits.dir_index, hits.visible
         x, d, n, u1, u2 = hits.x_m, hits.d, hits.n, hits.u1, hits.u2
-        r_hat = dr.gather(mi.Vector3f, dirs.r_hat, j)
-        th = dr.gather(mi.Vector3f, dirs.theta_hat, j)
-        ph = dr.gather(mi.Vector3f, dirs.phi_hat, j)
-        du = dr.gather(mi.Float, dirs.du_m, j)
-        dv = dr.gather(mi.Float, dirs.dv_m, j)
+        values = hits.dir_values if hits.dir_values is not None else direction_values(dirs, j)
+        r_hat, th, ph = values.r_hat, values.theta_hat, values.phi_hat
+        du, dv = values.du_m, values.dv_m
 
         nd = dr.dot(n, d)  # < 0 on the lit side
         # (dr.select, not dr.minimum: LLVM's float minimum intrinsic fails on some CPUs)
         nd = dr.select(nd < -MIN_COS, nd, -MIN_COS)
-        area = du * dv / -nd
+        inv_nd = 1.0 / nd
+        area = -(du * dv) * inv_nd
         w = r_hat - d
-        wd = dr.dot(w, d)
+        wd_nd = dr.dot(w, d) * inv_nd
         # w·b_i with b_i = a_i - d (n·a_i)/(n·d), a_1 = du u1, a_2 = dv u2
-        alpha1 = 0.5 * du * (dr.dot(w, u1) - wd * dr.dot(n, u1) / nd)
-        alpha2 = 0.5 * dv * (dr.dot(w, u2) - wd * dr.dot(n, u2) / nd)
+        alpha1 = 0.5 * du * (dr.dot(w, u1) - wd_nd * dr.dot(n, u1))
+        alpha2 = 0.5 * dv * (dr.dot(w, u2) - wd_nd * dr.dot(n, u2))
         length = hits.path_m - mi.Float64(launch_offset_m) - mi.Float64(dr.dot(r_hat, x))
         # Field after (order-1) reflections: (-1)^(order-1) u_q (tracer docstring).
         sign = dr.opaque(mi.Float, -1.0 if hits.order % 2 == 0 else 1.0)
@@ -148,16 +155,16 @@ class Accumulator:
             for f in range(f0, min(self.n_freq, f0 + FREQ_CHUNK)):
                 k64 = self.k_dev[f]
                 k32 = mi.Float(k64)
-                amp = area * _sinc(k32 * alpha1) * _sinc(k32 * alpha2)
+                amp = area * _sinc_product(k32 * alpha1, k32 * alpha2)
                 phase = k64 * length
                 phase = phase - two_pi * dr.round(phase * (1.0 / two_pi))
                 s, c = dr.sincos(mi.Float(phase))
-                re = mi.Float64(amp * c)
-                im = mi.Float64(-amp * s)
+                re = amp * c
+                im = -amp * s
+                # float32 products (inputs are float32), float64 sums
                 terms = []
                 for pol in pols:
-                    pol64 = mi.Float64(pol)
-                    terms += [re * pol64, im * pol64]
+                    terms += [mi.Float64(re * pol), mi.Float64(im * pol)]
                 if self.packets:
                     # the 8 sums of one (direction, frequency, bucket) are consecutive: one
                     # packet scatter of 8 float64 (index in units of 8) instead of 8 scatters

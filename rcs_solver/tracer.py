@@ -42,7 +42,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rcs_solver.grid import Batch, BatchDirections, column_direction, column_index, launch_rays
+from rcs_solver.grid import (
+    Batch,
+    BatchDirections,
+    column_index,
+    column_values,
+    direction_values,
+    launch_rays,
+)
 from rcs_solver.scene import TargetScene
 
 #: |d' - r̂|² below which the reflected ray is taken as the shadow ray (angle < 1e-5 rad: the
@@ -54,6 +61,15 @@ SAME_DIRECTION_TOL2 = 1e-10
 #: 5,043-triangle STL; S equal to 2e-14 m on the 3-triangle trihedral, and on the fine mesh as
 #: close to the 3-triangle result as before (3 hits in 10.6 M differ at shared edges).
 COHERENT_BOUNCES = True
+#: A bounce cast is made occlusion-first (``ray_test`` for all, the closest-hit cast only for the
+#: lanes that hit) when fewer than this fraction of the last leg's rays hit again: break-even
+#: is near 2/3 (an any-hit query costs a third of a closest-hit one on Embree, measured), so
+#: 0.6 keeps a margin. Same hits either way; a speed choice only.
+OCCLUSION_FIRST_BELOW = 0.6
+#: The hit fraction of a leg is estimated from every SAMPLE_STRIDE-th ray (an any-hit cast of
+#: 1/64 of the leg, ~0.5 % of its cost), for legs of at least SAMPLE_MIN_RAYS rays.
+SAMPLE_STRIDE = 64
+SAMPLE_MIN_RAYS = 1 << 14
 
 
 @dataclass
@@ -75,6 +91,8 @@ class Hits:
     u2: object
     path_m: object
     visible: object
+    #: :class:`rcs_solver.grid.DirectionValues` of ``dir_index`` (already gathered by the tracer)
+    dir_values: object = None
 
     @property
     def count(self) -> int:
@@ -141,51 +159,79 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
     # Primary rays: only (t, prim, valid) are stored; the launch state is recomputed from the
     # ray index after compaction (it is a function of the index and its grid column).
     ray_all = dr.arange(mi.UInt32, batch.n_rays)
-    d_all = -dr.gather(mi.Vector3f, dirs.r_hat, column_direction(col_all, dirs))
+    values_all = direction_values(dirs, column_values(dirs, col_all)[0])
     pi = scene.ray_intersect_preliminary(
-        mi.Ray3f(launch_rays(ray_all, col_all, dirs, launch_offset_m), d_all), coherent=True)
+        mi.Ray3f(launch_rays(ray_all, col_all, dirs, launch_offset_m, values_all),
+                 -values_all.r_hat), coherent=True)
     t, prim, valid = pi.t, pi.prim_index, pi.is_valid()
     dr.eval(t, prim, valid)
     clock.lap("primary_casts", t, prim, valid)
-    stats = {"casts": batch.n_rays, "shadow_tests": 0, "hits": 0}
+    stats = {"casts": batch.n_rays, "shadow_tests": 0, "hits": 0, "occlusion_first_casts": 0}
     state = None  # (origin, d, u1, path, j) of the rays that hit, after the first bounce
+
+    def leg(order, idx, state, t, prim):
+        """The hit geometry of the rays ``idx`` (compacted indices into the last leg's arrays)
+        and their outgoing rays, as lazy expressions (one kernel evaluates them)."""
+        if state is None:
+            col = dr.gather(mi.UInt32, col_all, idx)
+            j = column_values(dirs, col)[0]
+            values = direction_values(dirs, j)
+            origin = launch_rays(idx, col, dirs, launch_offset_m, values)
+            d = -values.r_hat
+            u1 = values.theta_hat
+            u2 = values.phi_hat
+            path = dr.zeros(mi.Float64, dr.width(idx))
+        else:
+            origin, d, u1, path, j = (dr.gather(type(v), v, idx) for v in state)
+            values = direction_values(dirs, j)
+            # u₂ is not carried: u₁ × u₂ = (-1)^order d̂ after order-1 reflections (θ̂ × φ̂ = r̂
+            # = -d̂ at launch; each reflection flips the handedness), so u₂ = ±d̂ × u₁.
+            u2 = dr.cross(d, u1) if order % 2 == 0 else -dr.cross(d, u1)
+        t = dr.gather(mi.Float, t, idx)
+        prim = dr.gather(mi.UInt32, prim, idx)
+        x = mi.Point3f(origin + t * d)
+        path = path + mi.Float64(t)
+        n = dr.gather(mi.Vector3f, target.normals, prim)
+        n = dr.select(dr.dot(n, d) > 0, -n, n)  # two-sided: normal toward the incoming ray
+        start = mi.Point3f(x + offset_m * n)
+        return j, values, x, d, n, u1, u2, path, start, _reflect(d, n), _reflect(u1, n)
+
+    def _hit_fraction(order, idx, n_hits):
+        """Fraction of a sample of the rays ``idx`` whose outgoing ray hits the target (an
+        any-hit cast of every SAMPLE_STRIDE-th ray; 1.0 when the leg is too small to sample)."""
+        if n_hits < SAMPLE_MIN_RAYS or OCCLUSION_FIRST_BELOW <= 0.0:
+            return 1.0
+        pick = dr.gather(mi.UInt32, idx, dr.arange(mi.UInt32, 0, n_hits, SAMPLE_STRIDE))
+        *_, start_s, d_out_s, _ = leg(order, pick, state, t, prim)
+        hit = scene.ray_test(mi.Ray3f(start_s, d_out_s), COHERENT_BOUNCES)
+        return dr.count(hit)[0] / dr.width(pick)
 
     for order in range(1, max_bounces + 1):
         idx = dr.compress(valid)
         n_hits = int(dr.width(idx))
         if n_hits == 0:
             break
-        if state is None:
-            col = dr.gather(mi.UInt32, col_all, idx)
-            j = column_direction(col, dirs)
-            origin = launch_rays(idx, col, dirs, launch_offset_m)
-            d = -dr.gather(mi.Vector3f, dirs.r_hat, j)
-            u1 = dr.gather(mi.Vector3f, dirs.theta_hat, j)
-            u2 = dr.gather(mi.Vector3f, dirs.phi_hat, j)
-            path = dr.zeros(mi.Float64, n_hits)
-        else:
-            origin, d, u1, path, j = (dr.gather(type(v), v, idx) for v in state)
-            # u₂ is not carried: u₁ × u₂ = (-1)^order d̂ after order-1 reflections (θ̂ × φ̂ = r̂
-            # = -d̂ at launch; each reflection flips the handedness), so u₂ = ±d̂ × u₁.
-            u2 = dr.cross(d, u1) if order % 2 == 0 else -dr.cross(d, u1)
-        t = dr.gather(mi.Float, t, idx)
-        prim = dr.gather(mi.UInt32, prim, idx)
-
-        x = mi.Point3f(origin + t * d)
-        path = path + mi.Float64(t)
-        n = dr.gather(mi.Vector3f, target.normals, prim)
-        n = dr.select(dr.dot(n, d) > 0, -n, n)  # two-sided: normal toward the incoming ray
-        d_out = _reflect(d, n)
-        u1_out = _reflect(u1, n)
-        start = mi.Point3f(x + offset_m * n)
-        r_hat = dr.gather(mi.Vector3f, dirs.r_hat, j)
+        j, values, x, d, n, u1, u2, path, start, d_out, u1_out = leg(order, idx, state, t, prim)
+        r_hat = values.r_hat
         clock.lap("compaction_gathers", x, path, n, d_out, u1_out, start, r_hat, j, d, u1, u2)
 
         last = order == max_bounces
         if not last:
-            pi = scene.ray_intersect_preliminary(mi.Ray3f(start, d_out),
-                                                 coherent=COHERENT_BOUNCES)
-            t_next, prim_next, valid_next = pi.t, pi.prim_index, pi.is_valid()
+            ray_out = mi.Ray3f(start, d_out)
+            # Occlusion first where most rays are expected to leave the target: a
+            # ``ray_test`` costs a third of a ``ray_intersect_preliminary`` here (Embree's
+            # any-hit query), so the closest-hit cast is made only by the lanes that hit
+            # something. The fraction that hits is estimated from every SAMPLE_STRIDE-th ray.
+            if _hit_fraction(order, idx, n_hits) < OCCLUSION_FIRST_BELOW:
+                hit_any = scene.ray_test(ray_out, COHERENT_BOUNCES)
+                pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES,
+                                                     active=hit_any)
+                valid_next = hit_any & pi.is_valid()
+                stats["occlusion_first_casts"] += n_hits
+            else:
+                pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES)
+                valid_next = pi.is_valid()
+            t_next, prim_next = pi.t, pi.prim_index
             stats["casts"] += n_hits
             clock.lap("bounce_casts", t_next, prim_next, valid_next)
         if order == 1:
@@ -218,7 +264,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # own for long sweeps, else the one below) computes them in the same kernel.
             dr.schedule(state, t, prim, valid)
         if "radiation" not in skip:
-            on_hits(Hits(order, j, x, d, n, u1, u2, path, visible))
+            on_hits(Hits(order, j, x, d, n, u1, u2, path, visible, values))
         dr.eval()
         clock.lap("po_radiation_accumulation")
         if last:

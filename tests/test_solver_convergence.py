@@ -54,9 +54,18 @@ def test_batch_size_does_not_change_the_result():
     assert rel < 1e-6
 
 
-def test_no_kernel_compiled_for_new_angles():
+@pytest.mark.parametrize("occlusion_first_below", [0.0, 1.01])
+def test_no_kernel_compiled_for_new_angles(occlusion_first_below, monkeypatch):
     """Angles are Dr.Jit arrays, never kernel literals: after one warm-up call, a call with
-    other angles (same shapes) reuses every compiled kernel from this process's cache."""
+    other angles (same shapes) reuses every compiled kernel from this process's cache.
+
+    The tracer picks, per leg, plain or occlusion-first casts from a sample of the leg's rays
+    (two kernel variants per leg, each compiled once); the rule is pinned to one variant here
+    (never, always) so that the check is about angles and not about that choice."""
+    from rcs_solver import tracer
+
+    monkeypatch.setattr(tracer, "OCCLUSION_FIRST_BELOW", occlusion_first_below)
+    monkeypatch.setattr(tracer, "SAMPLE_MIN_RAYS", 1)  # every leg sampled (or none, at 0.0)
     mesh = trihedral_mesh((0.05,) * 3)
     solve_deg(mesh, [76e9, 77e9], [40.0, 50.0], [30.0, 60.0])
     dr.set_flag(dr.JitFlag.KernelHistory, True)
