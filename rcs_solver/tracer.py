@@ -66,9 +66,11 @@ COHERENT_BOUNCES = True
 #: is near 2/3 (an any-hit query costs a third of a closest-hit one on Embree, measured), so
 #: 0.6 keeps a margin. Same hits either way; a speed choice only.
 OCCLUSION_FIRST_BELOW = 0.6
-#: The hit fraction of a leg is estimated from every SAMPLE_STRIDE-th ray (an any-hit cast of
-#: 1/64 of the leg, ~0.5 % of its cost), for legs of at least SAMPLE_MIN_RAYS rays.
+#: The hit fraction of a leg is estimated from 1/SAMPLE_STRIDE of its rays, in runs of
+#: SAMPLE_RUN consecutive rays (an any-hit cast of 1/64 of the leg, ~1 % of its time), for
+#: legs of at least SAMPLE_MIN_RAYS rays.
 SAMPLE_STRIDE = 64
+SAMPLE_RUN = 32
 SAMPLE_MIN_RAYS = 1 << 14
 
 
@@ -112,6 +114,16 @@ SKIPPABLE = ("shadow_tests", "radiation")
 #: The stages of a solve timed by ``trace_batch(..., timings=...)`` (the profile split).
 PROFILE_STAGES = ("primary_casts", "compaction_gathers", "bounce_casts", "shadow_tests",
                   "po_radiation_accumulation")
+
+
+def _masked_copy(value, lane, active):
+    """A buffer holding ``value`` in the ``active`` lanes only (a masked scatter; the other
+    lanes are never written nor read)."""
+    import drjit as dr
+
+    buffer = dr.empty(type(value), dr.width(lane))
+    dr.scatter(buffer, value, lane, active=active)
+    return buffer
 
 
 class _StageClock:
@@ -198,10 +210,14 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
 
     def _hit_fraction(order, idx, n_hits):
         """Fraction of a sample of the rays ``idx`` whose outgoing ray hits the target (an
-        any-hit cast of every SAMPLE_STRIDE-th ray; 1.0 when the leg is too small to sample)."""
+        any-hit cast of 1/SAMPLE_STRIDE of them; 1.0 when the leg is too small to sample)."""
         if n_hits < SAMPLE_MIN_RAYS or OCCLUSION_FIRST_BELOW <= 0.0:
             return 1.0
-        pick = dr.gather(mi.UInt32, idx, dr.arange(mi.UInt32, 0, n_hits, SAMPLE_STRIDE))
+        # runs of SAMPLE_RUN consecutive rays, one run per SAMPLE_STRIDE × SAMPLE_RUN rays
+        # (consecutive rays share cache lines: a strided sample would miss on every read)
+        k = dr.arange(mi.UInt32, max(1, n_hits // SAMPLE_STRIDE))
+        pick = dr.gather(mi.UInt32, idx, (k // SAMPLE_RUN) * (SAMPLE_STRIDE * SAMPLE_RUN)
+                         + k % SAMPLE_RUN)
         *_, start_s, d_out_s, _ = leg(order, pick, state, t, prim)
         hit = scene.ray_test(mi.Ray3f(start_s, d_out_s), COHERENT_BOUNCES)
         return dr.count(hit)[0] / dr.width(pick)
@@ -221,7 +237,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # Occlusion first where most rays are expected to leave the target: a
             # ``ray_test`` costs a third of a ``ray_intersect_preliminary`` here (Embree's
             # any-hit query), so the closest-hit cast is made only by the lanes that hit
-            # something. The fraction that hits is estimated from every SAMPLE_STRIDE-th ray.
+            # something. The fraction that hits is estimated from a sample of the leg.
             if _hit_fraction(order, idx, n_hits) < OCCLUSION_FIRST_BELOW:
                 hit_any = scene.ray_test(ray_out, COHERENT_BOUNCES)
                 pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES,
@@ -260,6 +276,14 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             path_next = path + mi.Float64(offset_m * dr.dot(n, d_out))
             state = (start, d_out, u1_out, path_next, j)
             t, prim, valid = t_next, prim_next, valid_next
+            # Only the rays that go on store their state (masked stores into fresh buffers,
+            # instead of evaluating the state of every lane); the next leg reads them back by
+            # index. 10-20 % less time on the l = 0.1 m cut, near boresight and on the
+            # 5,043-triangle mesh (measured, interleaved in one process), even on legs where
+            # most rays go on.
+            lane = dr.arange(mi.UInt32, n_hits)
+            state = tuple(_masked_copy(v, lane, valid) for v in state)
+            t, prim = _masked_copy(t, lane, valid), _masked_copy(prim, lane, valid)
             # Scheduled, not yet evaluated: whichever evaluation comes first (the radiation's
             # own for long sweeps, else the one below) computes them in the same kernel.
             dr.schedule(state, t, prim, valid)
