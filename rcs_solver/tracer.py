@@ -67,11 +67,13 @@ COHERENT_BOUNCES = True
 #: 0.6 keeps a margin. Same hits either way; a speed choice only.
 OCCLUSION_FIRST_BELOW = 0.6
 #: The hit fraction of a leg is estimated from 1/SAMPLE_STRIDE of its rays, in runs of
-#: SAMPLE_RUN consecutive rays (an any-hit cast of 1/64 of the leg, ~1 % of its time), for
-#: legs of at least SAMPLE_MIN_RAYS rays.
-SAMPLE_STRIDE = 64
+#: SAMPLE_RUN consecutive rays (an any-hit cast of 1/256 of the leg, ~0.3 % of its time; a
+#: leg of 4 M rays gives ~490 runs, so the fraction is known to a few hundredths, enough for a
+#: choice between fractions that sit near 0.05, 0.5 and 0.9 on corner reflectors), for legs
+#: of at least SAMPLE_MIN_RAYS rays.
+SAMPLE_STRIDE = 256
 SAMPLE_RUN = 32
-SAMPLE_MIN_RAYS = 1 << 14
+SAMPLE_MIN_RAYS = 1 << 15
 
 
 @dataclass
