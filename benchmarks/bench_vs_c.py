@@ -11,7 +11,9 @@ program (`benchmarks/c_reference/po_sbr.c`, both transmit polarizations, exit-ap
 the issue's baseline, then per-hit PO = cornercal's physics) as a subprocess, then one warm
 in-process cornercal solve (`rcs_solver.api.solve_arrays` on a scene built once; compiled
 kernels reused). Interleaving puts every implementation under the same load; the medians
-over the rounds and their ratios are reported with the machine's load average. The C times
+and minima over the rounds and their ratios are reported with the machine's load average.
+(On a shared VM whose core runs at two speeds, by phases of about a second that follow
+neighbours' load, the minimum is the better estimate of each implementation's own cost.) The C times
 are its trace time as it reports it (mesh read and BVH build excluded, as cornercal's scene
 build is excluded).
 """
@@ -93,10 +95,13 @@ def main() -> None:
     record = {"rounds": args.rounds, "load": loads, "cases": {}}
     for name in names:
         med = {key: statistics.median(v) for key, v in runs[name].items()}
+        low = {key: min(v) for key, v in runs[name].items()}
         record["cases"][name] = {
-            "median_s": med, "runs_s": runs[name], "counts": counts[name],
+            "median_s": med, "min_s": low, "runs_s": runs[name], "counts": counts[name],
             "speedup_vs_c_exit_aperture": med["c_exit_aperture"] / med["cornercal"],
             "speedup_vs_c_per_hit": med["c_per_hit"] / med["cornercal"],
+            "speedup_of_minima_vs_c_exit_aperture": low["c_exit_aperture"] / low["cornercal"],
+            "speedup_of_minima_vs_c_per_hit": low["c_per_hit"] / low["cornercal"],
             "issue_c_s_one_pol_both_pol_other_machine": ISSUE_C_S[name]}
     text = json.dumps(record, indent=2)
     print(text)
