@@ -321,8 +321,8 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
         acc = Accumulator(batch.n_dirs, k, cuda)
         if timings is not None:
             timings["host_planning"] += time.perf_counter() - t_host
-        def on_hits(hits, acc=acc, dirs=dirs):
-            acc.add_hits(hits, dirs, launch_offset_dev)
+        def on_hits(hits, acc=acc):
+            acc.add_hits(hits, launch_offset_dev)
 
         result = trace_batch(target, batch, dirs, mb, on_hits, launch_offset_dev, offset_dev,
                              timings=timings, skip=tuple(skip))

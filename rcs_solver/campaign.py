@@ -282,8 +282,8 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
         centers = mi.Vector3f(mi.Float(cb[:, 0]), mi.Float(cb[:, 1]), mi.Float(cb[:, 2]))
         foreign = dr.zeros(mi.UInt32, 1)
 
-        def on_hits(hits, acc=acc, dirs=dirs, centers=centers, foreign=foreign):
-            acc.add_hits(hits, dirs, launch_dev)
+        def on_hits(hits, acc=acc, centers=centers, foreign=foreign):
+            acc.add_hits(hits, launch_dev)
             own = dr.gather(mi.Vector3f, centers, hits.dir_index)
             away = dr.squared_norm(mi.Vector3f(hits.x_m) - own) > r2_dev
             dr.scatter_reduce(dr.ReduceOp.Add, foreign, mi.UInt32(1), mi.UInt32(0),

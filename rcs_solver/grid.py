@@ -28,7 +28,7 @@ one compiled kernel serves every angle.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -345,7 +345,8 @@ class BatchDirections:
 @dataclass
 class DirectionValues:
     """The per-direction values of a set of rays (lazy Dr.Jit gathers, made once per kernel
-    and shared by the tracer and the radiation)."""
+    and shared by the tracer and the radiation); each field gathers the :class:`BatchDirections`
+    array of the same name."""
 
     r_hat: object
     theta_hat: object
@@ -359,13 +360,11 @@ class DirectionValues:
 def direction_values(dirs: BatchDirections, j) -> DirectionValues:
     """r̂, θ̂, φ̂, u0, v0, du, dv of local directions ``j`` (lazy gathers)."""
     import drjit as dr
-    import mitsuba as mi
 
-    return DirectionValues(
-        dr.gather(mi.Vector3f, dirs.r_hat, j), dr.gather(mi.Vector3f, dirs.theta_hat, j),
-        dr.gather(mi.Vector3f, dirs.phi_hat, j), dr.gather(mi.Float, dirs.u0_m, j),
-        dr.gather(mi.Float, dirs.v0_m, j), dr.gather(mi.Float, dirs.du_m, j),
-        dr.gather(mi.Float, dirs.dv_m, j))
+    # the fields of DirectionValues are BatchDirections' per-direction arrays, by name
+    return DirectionValues(**{f.name: dr.gather(type(getattr(dirs, f.name)),
+                                                getattr(dirs, f.name), j)
+                              for f in fields(DirectionValues)})
 
 
 def column_values(dirs: BatchDirections, col):

@@ -42,7 +42,6 @@ import math
 
 import numpy as np
 
-from rcs_solver.grid import direction_values
 from rcs_solver.tracer import Hits
 
 #: Accumulator layout per (direction, frequency): order bucket (4) × channel (4) × re/im (2).
@@ -110,7 +109,7 @@ class Accumulator:
         self.k_dev = [dr.opaque(mi.Float64, float(k)) for k in self.k]
         self.f_dev = [dr.opaque(mi.UInt32, f) for f in range(self.n_freq)]
 
-    def add_hits(self, hits: Hits, dirs, launch_offset_m) -> None:
+    def add_hits(self, hits: Hits, launch_offset_m) -> None:
         """PO radiation of ``hits`` toward the radar, summed per direction and frequency.
 
         Up to :data:`FREQ_CHUNK` frequencies the scatters are only queued, so that they fuse
@@ -122,7 +121,7 @@ class Accumulator:
 
         j, visible = hits.dir_index, hits.visible
         x, d, n, u1, u2 = hits.x_m, hits.d, hits.n, hits.u1, hits.u2
-        values = hits.dir_values if hits.dir_values is not None else direction_values(dirs, j)
+        values = hits.dir_values
         r_hat, th, ph = values.r_hat, values.theta_hat, values.phi_hat
         du, dv = values.du_m, values.dv_m
 

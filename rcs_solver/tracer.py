@@ -95,8 +95,8 @@ class Hits:
     u2: object
     path_m: object
     visible: object
-    #: :class:`rcs_solver.grid.DirectionValues` of ``dir_index`` (already gathered by the tracer)
-    dir_values: object = None
+    #: :class:`rcs_solver.grid.DirectionValues` of ``dir_index`` (gathered once by the tracer)
+    dir_values: object
 
     @property
     def count(self) -> int:
@@ -210,7 +210,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         start = mi.Point3f(x + offset_m * n)
         return j, values, x, d, n, u1, u2, path, start, _reflect(d, n), _reflect(u1, n)
 
-    def _hit_fraction(order, idx, n_hits):
+    def _hit_fraction(order, idx, n_hits, state, t, prim):
         """Fraction of a sample of the rays ``idx`` whose outgoing ray hits the target (an
         any-hit cast of 1/SAMPLE_STRIDE of them; 1.0 when the leg is too small to sample)."""
         if n_hits < SAMPLE_MIN_RAYS or OCCLUSION_FIRST_BELOW <= 0.0:
@@ -240,7 +240,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # ``ray_test`` costs a third of a ``ray_intersect_preliminary`` here (Embree's
             # any-hit query), so the closest-hit cast is made only by the lanes that hit
             # something. The fraction that hits is estimated from a sample of the leg.
-            if _hit_fraction(order, idx, n_hits) < OCCLUSION_FIRST_BELOW:
+            if _hit_fraction(order, idx, n_hits, state, t, prim) < OCCLUSION_FIRST_BELOW:
                 hit_any = scene.ray_test(ray_out, COHERENT_BOUNCES)
                 pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES,
                                                      active=hit_any)
