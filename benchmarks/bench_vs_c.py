@@ -73,9 +73,9 @@ def main() -> None:
     names = [c for c in args.cases.split(",") if c]
     for name in names:
         if name not in CASES:
-            raise SystemExit(f"--cases: unknown case {name!r} (allowed: {', '.join(CASES)})")
+            parser.error(f"--cases: unknown case {name!r} (allowed: {', '.join(CASES)})")
     if args.rounds < 1:
-        raise SystemExit("--rounds: must be >= 1")
+        parser.error(f"--rounds: must be >= 1, got {args.rounds}")
     exe = compile_reference()
     meshes = case_meshes(names)
     solvers = {name: cornercal_case(name) for name in names}
