@@ -312,7 +312,7 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
 
     sums = np.zeros((plan.n_directions, len(freq), 4, 2, 2), dtype=np.complex128)
     counters = {"rays": 0, "casts": 0, "shadow_tests": 0, "hits": 0,
-                "occlusion_first_casts": 0, "batches": 0}
+                "occlusion_first_casts": 0, "exhaustive_casts": 0, "batches": 0}
     if timings is not None:
         timings["host_planning"] = time.perf_counter() - t_start
     for batch in batches(plan, int(max_rays_per_batch)):
@@ -333,7 +333,8 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
                 time.perf_counter() - t_host
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts"):
+        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts",
+                    "exhaustive_casts"):
             counters[key] += result[key]
     t_host = time.perf_counter()
     s_dir = radiation.finish(sums, k, plan.r_hat, target.center_m)

@@ -9,7 +9,11 @@ Definitions (all wall-clock, after a warm-up call so that kernel compilation is 
   l = 0.1 m, 77 GHz, 10 rays/λ, θ, φ on a 10 × 10 grid over 5..85°.
 * ``raw_casts_per_s``: ``scene.ray_intersect`` (full surface interaction) rays per second on
   the same primary rays (same grids, same scene, same process); ``raw_preliminary_casts_per_s``
-  the same with ``ray_intersect_preliminary`` (what the solver calls).
+  the same with ``ray_intersect_preliminary`` (what the solver calls on large scenes);
+  ``raw_exhaustive_casts_per_s`` the same with the exhaustive test of a small scene on the CPU
+  (:mod:`rcs_solver.casts`; None where the scene is not small), and ``solver_casts`` which of
+  the two the solver used (``"exhaustive"`` or ``"mitsuba"``). ``hits_to_raw_ratio`` keeps
+  its definition: solver hits/s over ``raw_casts_per_s``.
 * ``pattern_8281_s``: θ and φ each 0..90° in 1° steps (8281 directions), l = 0.1 m, 77 GHz,
   10 rays/λ.
 * ``scaling``: one record per run, ``{"kind": "leg" | "directions", "leg_m", "n_directions",
@@ -220,7 +224,8 @@ def raw_cast_rates(mesh, theta_rad, phi_rad, freq_hz: float, rays_per_wavelength
         rays.append(mi.Ray3f(origin, d))
     total = plan.total_rays
     out = {}
-    for name in ("full", "preliminary"):
+    names = ("full", "preliminary") + (("exhaustive",) if target.triangles is not None else ())
+    for name in names:
         best = math.inf
         for _ in range(repeats + 1):  # the first pass compiles
             t0 = time.perf_counter()
@@ -228,6 +233,8 @@ def raw_cast_rates(mesh, theta_rad, phi_rad, freq_hz: float, rays_per_wavelength
                 if name == "full":
                     si = target.scene.ray_intersect(ray)
                     dr.eval(si.t, si.p, si.n)
+                elif name == "exhaustive":
+                    dr.eval(*target.triangles.closest(ray.o, ray.d))
                 else:
                     pi = target.scene.ray_intersect_preliminary(ray, coherent=True)
                     dr.eval(pi.t, pi.prim_index)
@@ -235,7 +242,8 @@ def raw_cast_rates(mesh, theta_rad, phi_rad, freq_hz: float, rays_per_wavelength
             best = min(best, time.perf_counter() - t0)
         out[name] = total / best
     return {"rays": total, "raw_casts_per_s": out["full"],
-            "raw_preliminary_casts_per_s": out["preliminary"]}
+            "raw_preliminary_casts_per_s": out["preliminary"],
+            "raw_exhaustive_casts_per_s": out.get("exhaustive")}
 
 
 def timed_solve(mesh, theta_rad, phi_rad, freq_hz=REF_FREQ_HZ, rays_per_wavelength=10.0,
@@ -276,6 +284,8 @@ def run_benchmark(quick: bool = False, variant: str | None = None,
         "raw_casts_per_s": raw["raw_casts_per_s"],
         "raw_preliminary_casts_per_s": raw["raw_preliminary_casts_per_s"],
         "hits_to_raw_ratio": ref["hits"] / ref["seconds"] / raw["raw_casts_per_s"],
+        "raw_exhaustive_casts_per_s": raw["raw_exhaustive_casts_per_s"],
+        "solver_casts": "exhaustive" if ref["exhaustive_casts"] else "mitsuba",
         "reference_case": {"leg_m": leg, "freq_hz": REF_FREQ_HZ, "rays_per_wavelength": 10.0,
                            "n_directions": n_ref * n_ref, "rays": ref["rays"],
                            "casts": ref["casts"], "shadow_tests": ref["shadow_tests"],

@@ -203,7 +203,8 @@ class SlotScene:
         self.loaded = max(self.loaded, k)
 
     def target(self) -> TargetScene:
-        """The scene as the tracer's :class:`~rcs_solver.scene.TargetScene`."""
+        """The scene as the tracer's :class:`~rcs_solver.scene.TargetScene` (cast by Embree:
+        its vertices are rewritten in place, and it holds 64 slots of triangles)."""
         return TargetScene(scene=self.scene, center_m=np.zeros(3), radius_m=self.radius_m,
                            normals=self._normals, projection_points_m=np.zeros((1, 3)),
                            offset_m=self.offset_m,
@@ -272,7 +273,7 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
 
     sums = np.zeros((plan.n_directions, len(freq), 4, 2, 2), dtype=np.complex128)
     counters = {"rays": 0, "casts": 0, "shadow_tests": 0, "hits": 0,
-                "occlusion_first_casts": 0, "batches": 0,
+                "occlusion_first_casts": 0, "exhaustive_casts": 0, "batches": 0,
                 "foreign_hits": 0}
     mode = dr.ReduceMode.Local if scene.cuda else dr.ReduceMode.Auto
     for batch in batches(plan, int(max_rays_per_batch)):
@@ -294,7 +295,8 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
         counters["foreign_hits"] += int(np.asarray(foreign)[0])
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts"):
+        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts",
+                    "exhaustive_casts"):
             counters[key] += result[key]
     if counters["foreign_hits"]:
         raise RuntimeError(f"{counters['foreign_hits']} ray hit(s) landed on a neighbouring "

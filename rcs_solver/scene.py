@@ -56,6 +56,8 @@ class TargetScene:
     offset_m: distance by which a reflected or shadow ray starts off the surface (m), a few
         hundred float32 ulps of the target size: avoids self-intersection, far below λ/100.
     n_faces: number of non-degenerate triangles.
+    triangles: for a small scene on the CPU, its :class:`rcs_solver.casts.TriangleList` (the
+        tracer's casts test every triangle instead of calling Embree); None: Mitsuba's casts.
     """
 
     scene: object
@@ -65,6 +67,7 @@ class TargetScene:
     projection_points_m: np.ndarray
     offset_m: float
     n_faces: int
+    triangles: object = None
 
 
 def check_mesh(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> tuple[np.ndarray, np.ndarray]:
@@ -145,6 +148,9 @@ def build_scene(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> TargetScene
     params.update()
     scene = mi.load_dict({"type": "scene", "target": mi_mesh})
 
+    from rcs_solver.casts import small_scene_triangles
+    from rcs_solver.variant import is_cuda
+
     n32 = normals.astype(np.float32)
     normals_dr = mi.Vector3f(mi.Float(n32[:, 0]), mi.Float(n32[:, 1]), mi.Float(n32[:, 2]))
     dr.eval(normals_dr)
@@ -156,6 +162,8 @@ def build_scene(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> TargetScene
         projection_points_m=projection_points(centred),
         offset_m=max(1e-5 * radius, 1e-9),
         n_faces=int(len(faces)),
+        triangles=small_scene_triangles(centred.astype(np.float32), faces,
+                                        cuda=is_cuda(mi.variant())),
     )
 
 

@@ -23,13 +23,17 @@ At each hit the tracer hands a :class:`Hits` record to a callback (the physical-
 re-radiation of :mod:`rcs_solver.radiation`), including whether the hit point sees the radar
 (shadow ray toward r̂). Rays are compacted after every cast (only rays that hit go on).
 
-Visibility rules (a shadow ray is a ``scene.ray_test`` from the hit, offset by ``offset_m`` on
+Casts go through :mod:`rcs_solver.casts`: Mitsuba's ``ray_intersect_preliminary`` (closest hit)
+and ``ray_test`` (any hit), or for a scene of a few triangles on the CPU an exhaustive test of
+every triangle fused into the same kernels.
+
+Visibility rules (a shadow ray is an any-hit cast from the hit, offset by ``offset_m`` on
 the lit side, toward r̂):
 
 * first hits see the radar by construction (the ray arrived along -r̂ unobstructed);
 * if the reflected ray already points back at the radar (|d' - r̂| < 1e-5, e.g. the third
   bounce of a corner reflector), the next bounce's cast along d' *is* the shadow ray;
-* otherwise a separate ``ray_test`` is cast; a hit whose lit side faces away from r̂ is dark.
+* otherwise a separate any-hit cast is made; a hit whose lit side faces away from r̂ is dark.
 
 Float32 precision: the scene is centred on the bounding sphere (|x| <= radius), path lengths
 start on a launch plane just outside the bounding sphere and are accumulated in float64; the
@@ -42,6 +46,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from rcs_solver.casts import any_hit, any_hit_is_cheaper, closest_hit
 from rcs_solver.grid import (
     Batch,
     BatchDirections,
@@ -157,7 +162,9 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
     the compiled kernels). ``on_hits`` may queue its work lazily (Dr.Jit scatters): the tracer
     evaluates it together with the next leg, so one bounce is one fused kernel (hit geometry,
     next cast, shadow test, PO radiation, accumulation) plus a compaction. Returns counters:
-    ``casts`` (ray_intersect rays), ``shadow_tests`` (ray_test rays, upper bound) and ``hits``.
+    ``casts`` (closest-hit rays), ``shadow_tests`` (any-hit rays, upper bound), ``hits``,
+    ``occlusion_first_casts`` and ``exhaustive_casts`` (closest-hit rays cast by the small
+    scene's exhaustive test, :mod:`rcs_solver.casts`).
     ``timings``: a dict to receive seconds per stage of :data:`PROFILE_STAGES` (profiling: each
     stage is then evaluated on its own, which makes the whole slower). ``skip`` (profiling
     only; the result is then wrong) leaves parts of :data:`SKIPPABLE` out of the fused kernels,
@@ -167,20 +174,19 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
     import mitsuba as mi
 
     clock = _StageClock(timings)
-    scene = target.scene
     col_all = column_index(batch, dirs)
     clock.lap("compaction_gathers", col_all)
     # Primary rays: only (t, prim, valid) are stored; the launch state is recomputed from the
     # ray index after compaction (it is a function of the index and its grid column).
     ray_all = dr.arange(mi.UInt32, batch.n_rays)
     values_all = direction_values(dirs, column_values(dirs, col_all)[0])
-    pi = scene.ray_intersect_preliminary(
-        mi.Ray3f(launch_rays(ray_all, col_all, dirs, launch_offset_m, values_all),
-                 -values_all.r_hat), coherent=True)
-    t, prim, valid = pi.t, pi.prim_index, pi.is_valid()
+    t, prim, valid = closest_hit(
+        target, mi.Ray3f(launch_rays(ray_all, col_all, dirs, launch_offset_m, values_all),
+                         -values_all.r_hat), coherent=True)
     dr.eval(t, prim, valid)
     clock.lap("primary_casts", t, prim, valid)
-    stats = {"casts": batch.n_rays, "shadow_tests": 0, "hits": 0, "occlusion_first_casts": 0}
+    stats = {"casts": batch.n_rays, "shadow_tests": 0, "hits": 0, "occlusion_first_casts": 0,
+             "exhaustive_casts": 0}
     state = None  # (origin, d, u1, path, j) of the rays that hit, after the first bounce
 
     def leg(order, idx, state, t, prim):
@@ -213,7 +219,8 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
     def _hit_fraction(order, idx, n_hits, state, t, prim):
         """Fraction of a sample of the rays ``idx`` whose outgoing ray hits the target (an
         any-hit cast of 1/SAMPLE_STRIDE of them; 1.0 when the leg is too small to sample)."""
-        if n_hits < SAMPLE_MIN_RAYS or OCCLUSION_FIRST_BELOW <= 0.0:
+        if (n_hits < SAMPLE_MIN_RAYS or OCCLUSION_FIRST_BELOW <= 0.0
+                or not any_hit_is_cheaper(target)):
             return 1.0
         # runs of SAMPLE_RUN consecutive rays, one run per SAMPLE_STRIDE × SAMPLE_RUN rays
         # (consecutive rays share cache lines: a strided sample would miss on every read)
@@ -221,7 +228,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         pick = dr.gather(mi.UInt32, idx, (k // SAMPLE_RUN) * (SAMPLE_STRIDE * SAMPLE_RUN)
                          + k % SAMPLE_RUN)
         *_, start_s, d_out_s, _ = leg(order, pick, state, t, prim)
-        hit = scene.ray_test(mi.Ray3f(start_s, d_out_s), COHERENT_BOUNCES)
+        hit = any_hit(target, mi.Ray3f(start_s, d_out_s), COHERENT_BOUNCES)
         return dr.count(hit)[0] / dr.width(pick)
 
     for order in range(1, max_bounces + 1):
@@ -241,15 +248,12 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # any-hit query), so the closest-hit cast is made only by the lanes that hit
             # something. The fraction that hits is estimated from a sample of the leg.
             if _hit_fraction(order, idx, n_hits, state, t, prim) < OCCLUSION_FIRST_BELOW:
-                hit_any = scene.ray_test(ray_out, COHERENT_BOUNCES)
-                pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES,
-                                                     active=hit_any)
-                valid_next = hit_any & pi.is_valid()
+                hit_any = any_hit(target, ray_out, COHERENT_BOUNCES)
+                t_next, prim_next, valid_next = closest_hit(
+                    target, ray_out, COHERENT_BOUNCES, active=hit_any)
                 stats["occlusion_first_casts"] += n_hits
             else:
-                pi = scene.ray_intersect_preliminary(ray_out, coherent=COHERENT_BOUNCES)
-                valid_next = pi.is_valid()
-            t_next, prim_next = pi.t, pi.prim_index
+                t_next, prim_next, valid_next = closest_hit(target, ray_out, COHERENT_BOUNCES)
             stats["casts"] += n_hits
             clock.lap("bounce_casts", t_next, prim_next, valid_next)
         if order == 1:
@@ -266,8 +270,8 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             if "shadow_tests" in skip:
                 blocked = mi.Bool(False)
             else:
-                blocked = scene.ray_test(mi.Ray3f(start, r_hat), COHERENT_BOUNCES,
-                                         active=need)
+                blocked = any_hit(target, mi.Ray3f(start, r_hat), COHERENT_BOUNCES,
+                                  active=need)
             visible = faces_radar & dr.select(reuse, ~blocked_next, ~blocked)
             stats["shadow_tests"] += n_hits  # upper bound: masked lanes included
         clock.lap("shadow_tests", visible)
@@ -295,5 +299,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         clock.lap("po_radiation_accumulation")
         if last:
             break
+    if target.triangles is not None:  # every cast of this batch was the exhaustive test
+        stats["exhaustive_casts"] = stats["casts"]
     return stats
 

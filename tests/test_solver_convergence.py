@@ -54,24 +54,31 @@ def test_batch_size_does_not_change_the_result():
     assert rel < 1e-6
 
 
-@pytest.mark.parametrize("occlusion_first_below", [0.0, 1.01])
-def test_no_kernel_compiled_for_new_angles(occlusion_first_below, monkeypatch):
+@pytest.mark.parametrize(("small_scene_max_faces", "occlusion_first_below", "second_leg_m"),
+                         [(0, 0.0, 0.05), (0, 1.01, 0.05), (16, 0.6, 0.05), (16, 0.6, 0.07)])
+def test_no_kernel_compiled_for_new_angles(small_scene_max_faces, occlusion_first_below,
+                                           second_leg_m, monkeypatch):
     """Angles are Dr.Jit arrays, never kernel literals: after one warm-up call, a call with
     other angles (same shapes) reuses every compiled kernel from this process's cache.
 
     The tracer picks, per leg, plain or occlusion-first casts from a sample of the leg's rays
-    (two kernel variants per leg, each compiled once); the rule is pinned to one variant here
-    (never, always) so that the check is about angles and not about that choice."""
-    from rcs_solver import tracer
+    (two kernel variants per leg, each compiled once); with Embree's casts
+    (``small_scene_max_faces`` 0) the rule is pinned to one variant (never, always) so that
+    the check is about angles and not about that choice. With the exhaustive test of a small
+    scene (16) the triangles' coordinates are kernel parameters too: a trihedral of another
+    size (0.07 m) must reuse the kernels of the first."""
+    from rcs_solver import casts, tracer
 
+    monkeypatch.setattr(casts, "SMALL_SCENE_MAX_FACES", small_scene_max_faces)
     monkeypatch.setattr(tracer, "OCCLUSION_FIRST_BELOW", occlusion_first_below)
     monkeypatch.setattr(tracer, "SAMPLE_MIN_RAYS", 1)  # every leg sampled (or none, at 0.0)
     mesh = trihedral_mesh((0.05,) * 3)
     solve_deg(mesh, [76e9, 77e9], [40.0, 50.0], [30.0, 60.0])
+    second = trihedral_mesh((second_leg_m,) * 3)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     try:
         dr.kernel_history_clear()
-        solve_deg(mesh, [76.5e9, 77e9], [42.0, 57.0], [33.0, 61.0])
+        solve_deg(second, [76.5e9, 77e9], [42.0, 57.0], [33.0, 61.0])
         history = dr.kernel_history()
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, False)

@@ -211,6 +211,11 @@ def test_cli_bench_quick_keys(capsys):
         assert key in rec
     assert rec["solver_hits_per_s"] > 0 and rec["raw_casts_per_s"] > 0
     assert {row["kind"] for row in rec["scaling"]} == {"leg", "directions"}
+    # the reference trihedral (3 triangles) is a small scene: cast by the exhaustive test on
+    # the CPU, whose own raw rate is then reported beside Embree's
+    assert rec["solver_casts"] in ("exhaustive", "mitsuba")
+    if rec["variant"].startswith("llvm"):
+        assert rec["solver_casts"] == "exhaustive" and rec["raw_exhaustive_casts_per_s"] > 0
 
 
 def test_request_too_big_for_memory_is_refused_before_allocating(capsys):

@@ -25,7 +25,7 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
-from validation.montecarlo.campaign import DEFAULT_CHUNK
+from validation.montecarlo import DEFAULT_CHUNK
 
 MIN_CHUNK, MAX_CHUNK = 16, 4096
 

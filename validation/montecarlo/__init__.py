@@ -9,3 +9,7 @@
   divergences and the product-of-betas approximation;
 - :mod:`.criteria` — the second-peak criterion (Table 3.1) and its 6σ check (Table 3.2).
 """
+
+#: Realizations per chunk of a campaign (one atomic write each) unless told otherwise. Kept
+#: here, not in :mod:`.campaign`, so that ``cornercal --help`` reads it without numpy.
+DEFAULT_CHUNK = 512

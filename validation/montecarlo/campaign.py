@@ -35,11 +35,11 @@ import numpy as np
 
 from geometry.errors import InputError
 from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
+from validation.montecarlo import DEFAULT_CHUNK
 from validation.montecarlo.losses import active_factors, needs_mesh
 
 #: Bump when the meaning of a stored sample changes (part of the fingerprint).
 FORMAT_VERSION = 1
-DEFAULT_CHUNK = 512
 MAX_REALIZATIONS = 10_000_000
 MAX_SIGMA_DIHEDRAL_RAD = math.radians(2.0)  # the mesh generator accepts |δ| <= 10° (5σ)
 MAX_SIGMA_THETA_RAD = math.radians(10.0)
