@@ -49,6 +49,27 @@ MAX_BOUNCES_LIMIT = 50
 #: the process, which cut that from 1.5-2.6 s to 0.2-0.4 s at 2^22 (docs/benchmarks.md).
 DEFAULT_MAX_RAYS_LLVM = 1 << 22
 DEFAULT_MAX_RAYS_CUDA = 1 << 24
+#: On the CPU a solve of fewer than FULL_BATCHES_FROM × 2^22 rays launches smaller batches,
+#: halving down to SMALL_BATCH_LLVM rays: its peak memory, which a fresh process faults in
+#: page by page, shrinks with the launch. On the 91-direction cut of the l = 0.1 m trihedral
+#: (5.06 M rays) 2^20 rays per launch took the first solve of a process from 0.49-0.51 s to
+#: 0.37 s (peak RSS 578 → 244 MB), warm solves unchanged (0.30-0.32 s); on the l = 0.3 m cut
+#: (45 M rays, 2.6 s) the extra launches cost 7 %, so large solves keep 2^22 (2-vCPU AMD EPYC,
+#: docs/benchmarks.md).
+FULL_BATCHES_FROM = 4
+SMALL_BATCH_LLVM = 1 << 20
+
+
+def default_rays_per_batch(total_rays: int, cuda: bool) -> int:
+    """Rays per launch when the caller gives none: 2^24 on a GPU; on the CPU 2^22, halved
+    (down to :data:`SMALL_BATCH_LLVM`) while the solve has fewer than
+    :data:`FULL_BATCHES_FROM` launches' worth of rays."""
+    if cuda:
+        return DEFAULT_MAX_RAYS_CUDA
+    size = DEFAULT_MAX_RAYS_LLVM
+    while size > SMALL_BATCH_LLVM and total_rays < FULL_BATCHES_FROM * size:
+        size //= 2
+    return size
 
 
 def _as_array(values, parameter: str) -> np.ndarray:
@@ -276,7 +297,8 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     orders: bounce-order buckets (1, 2, 3, 4 = four or more) summed into ``S``; all by default.
         ``S_order`` always holds every bucket.
     variant: Mitsuba variant (default: :func:`rcs_solver.variant.select_variant`).
-    max_rays_per_batch: rays per launch (memory bound), default 2^22 (LLVM) / 2^24 (CUDA).
+    max_rays_per_batch: rays per launch (memory bound), default 2^22 (LLVM; 2^20 to 2^21 for
+        small solves, :func:`default_rays_per_batch`) / 2^24 (CUDA).
     target_attrs: extra provenance attributes (target parameters) copied into the Dataset.
     stats: if a dict is given, it receives counters (rays, casts, shadow tests, hits, seconds).
     timings: if a dict is given, the solve is profiled: it receives seconds per stage
@@ -290,6 +312,7 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     rpw, mb, sel = validate_settings(rays_per_wavelength, max_bounces, orders)
     chosen = variant_mod.select_variant(variant)
     cuda = variant_mod.is_cuda(chosen)
+    chosen_batch = max_rays_per_batch
     if max_rays_per_batch is None:
         max_rays_per_batch = DEFAULT_MAX_RAYS_CUDA if cuda else DEFAULT_MAX_RAYS_LLVM
     if int(max_rays_per_batch) < 1:
@@ -305,6 +328,8 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     th_grid, ph_grid = np.meshgrid(theta, phi, indexing="ij")
     plan = plan_directions(th_grid.ravel(), ph_grid.ravel(), target.projection_points_m,
                            spacing_m)
+    if chosen_batch is None:
+        max_rays_per_batch = default_rays_per_batch(plan.total_rays, cuda)
     k = 2.0 * math.pi * freq / C0_M_PER_S
     launch_offset = 1.05 * target.radius_m + 10.0 * target.offset_m
     launch_offset_dev = dr.opaque(mi.Float, launch_offset)
