@@ -10,11 +10,14 @@ CPU, a BVH traversal is mostly call overhead: Embree's closest-hit query costs 1
 coherent ray on a 2-vCPU AMD EPYC for the 3-triangle trihedral (wall, 2 threads), the largest
 single cost of a bounce. :class:`TriangleList` instead tests every triangle in Dr.Jit arithmetic,
 inside the tracer's fused kernel (Möller & Trumbore, "Fast, minimum storage ray/triangle
-intersection", J. Graphics Tools 2(1), 1997): about 0.6 ns per ray and triangle measured on the
-same machine (4 M parallel rays: 16 ms for 3 triangles, 30 ms for 12, against Embree's 43–60 ms),
-so it is used up to :data:`SMALL_SCENE_MAX_FACES` triangles, where it is still the cheaper of
-the two. The triangles' coordinates are opaque kernel parameters: every scene with the same
-number of triangles reuses the same compiled kernels.
+intersection", J. Graphics Tools 2(1), 1997): about 0.6 ns per ray and triangle for one cast
+measured on the same machine (4 M parallel rays: 16 ms for 3 triangles, 30 ms for 12, against
+Embree's 43–60 ms). A solve makes two casts per bounce (the next hit and the shadow ray), so
+the break-even is lower: on the 91-direction cut of the l = 0.1 m trihedral with hidden extra
+triangles added, the exhaustive test took 0.28, 0.38, 0.44, 0.53 s for 3, 8, 12, 16 triangles
+against Embree's 0.42–0.45 s, even near 11. It is used up to :data:`SMALL_SCENE_MAX_FACES`
+triangles. The triangles' coordinates are opaque kernel parameters: every scene with the
+same number of triangles reuses the same compiled kernels.
 
 Semantics are Embree's: two-sided triangles, hits at t > 0 along the ray (no upper bound), the
 nearest one wins (the first in face order on an exact tie), the facet index is the face's index
@@ -27,11 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Scenes of at most this many triangles are cast by :class:`TriangleList` on the CPU (the
-#: exhaustive test's cost grows by ~0.6 ns per ray per triangle; Embree's coherent
-#: closest-hit query costs ~10–14 ns per ray on small scenes, measured on a 2-vCPU AMD EPYC;
-#: 16 keeps a margin below the break-even near 20). 0 switches the exhaustive test off.
-SMALL_SCENE_MAX_FACES = 16
+#: Scenes of at most this many triangles are cast by :class:`TriangleList` on the CPU: the
+#: reference targets (plate 2, trihedral 3, dihedral 4, square trihedral 6 triangles). Whole
+#: solves break even near 11 triangles (module docstring); 8 keeps a margin. 0 switches the
+#: exhaustive test off.
+SMALL_SCENE_MAX_FACES = 8
 
 
 class TriangleList:

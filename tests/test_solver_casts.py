@@ -150,7 +150,7 @@ def test_exhaustive_casts_match_embree(name, monkeypatch):
     when written, AMD EPYC: 1, 0 and 8 hits; 1.2e-4, 1.1e-5, 6.2e-4 of max |S|.)"""
     mesh = _mesh(name)
     s_bvh, st_bvh = _solve(mesh, 0.6, monkeypatch, small_scene_max_faces=0)
-    s_ex, st_ex = _solve(mesh, 0.6, monkeypatch, small_scene_max_faces=16)
+    s_ex, st_ex = _solve(mesh, 0.6, monkeypatch, small_scene_max_faces=16)  # (10 random too)
     assert st_ex["exhaustive_casts"] == st_ex["casts"] > 0  # the exhaustive path was taken
     assert st_bvh["exhaustive_casts"] == 0 and st_bvh["hits"] > 0
     assert abs(st_ex["hits"] - st_bvh["hits"]) <= 8
@@ -160,7 +160,7 @@ def test_exhaustive_casts_match_embree(name, monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["trihedral", "random_triangles"])
-def test_exhaustive_and_embree_differ_only_on_ambiguous_rays(name):
+def test_exhaustive_and_embree_differ_only_on_ambiguous_rays(name, monkeypatch):
     """Ray by ray, on 200 000 random rays through the target: wherever the exhaustive test
     and Embree disagree (hit or not, facet, or t beyond 1e-6 of the target's size divided by
     |n̂·d̂|, the conditioning of a crossing's distance at incidence angle arccos |n̂·d̂|), the ray
@@ -176,6 +176,7 @@ def test_exhaustive_and_embree_differ_only_on_ambiguous_rays(name):
 
     if is_cuda(select_variant(None)):
         pytest.skip("the exhaustive test is for the CPU variants only")
+    monkeypatch.setattr(casts, "SMALL_SCENE_MAX_FACES", 16)  # the 10 random triangles too
     target = build_scene(_mesh(name))
     vertices = np.asarray(mi.traverse(target.scene)["target.vertex_positions"],
                           dtype=np.float64).reshape(-1, 3)

@@ -55,7 +55,7 @@ def test_batch_size_does_not_change_the_result():
 
 
 @pytest.mark.parametrize(("small_scene_max_faces", "occlusion_first_below", "second_leg_m"),
-                         [(0, 0.0, 0.05), (0, 1.01, 0.05), (16, 0.6, 0.05), (16, 0.6, 0.07)])
+                         [(0, 0.0, 0.05), (0, 1.01, 0.05), (8, 0.6, 0.05), (8, 0.6, 0.07)])
 def test_no_kernel_compiled_for_new_angles(small_scene_max_faces, occlusion_first_below,
                                            second_leg_m, monkeypatch):
     """Angles are Dr.Jit arrays, never kernel literals: after one warm-up call, a call with
@@ -65,7 +65,7 @@ def test_no_kernel_compiled_for_new_angles(small_scene_max_faces, occlusion_firs
     (two kernel variants per leg, each compiled once); with Embree's casts
     (``small_scene_max_faces`` 0) the rule is pinned to one variant (never, always) so that
     the check is about angles and not about that choice. With the exhaustive test of a small
-    scene (16) the triangles' coordinates are kernel parameters too: a trihedral of another
+    scene (8) the triangles' coordinates are kernel parameters too: a trihedral of another
     size (0.07 m) must reuse the kernels of the first."""
     from rcs_solver import casts, tracer
 
