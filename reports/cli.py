@@ -61,10 +61,31 @@ def command_modules() -> list[str]:
         [m for m in found if m not in COMMAND_MODULES]
 
 
-def _register_commands() -> None:
+#: The module of each sub-command, so that a command line naming one imports and builds that
+#: module's commands only (the others' imports and Typer's building of their options cost
+#: about 0.05 s of every start on a 2-vCPU AMD EPYC). `--help`, no command or an unknown one
+#: registers them all. tests/test_cli_registry.py checks this table against what the
+#: modules register.
+COMMAND_MODULE_OF = {"geometry": "geometry_cmd", "rcs": "rcs_cmd", "pattern": "rcs_cmd",
+                     "bench": "rcs_cmd", "size": "size_cmd", "estimate": "estimate_cmd",
+                     "report": "report_cmd", "validate": "validate_cmd",
+                     "montecarlo": "montecarlo_cmd", "tolerance": "tolerance_cmd",
+                     "deploy": "deploy_cmd", "driveby": "driveby_cmd", "verify": "verify_cmd"}
+
+
+def invoked_command(argv: list[str]) -> str | None:
+    """The sub-command a command line names: its first word that is not an option (the root's
+    only option, ``--debug``, takes no value); None when there is none."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
+def _register_commands(command: str | None = None) -> None:
+    """Register the sub-commands on :data:`app`: those of ``command``'s module when it is a
+    known sub-command, else all of them."""
     import importlib
 
-    for name in command_modules():
+    names = [COMMAND_MODULE_OF[command]] if command in COMMAND_MODULE_OF else command_modules()
+    for name in names:
         importlib.import_module(f"reports.commands.{name}").register(app)
 
 
@@ -92,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: one line on stderr and exit code 2 or 1 for any error."""
     _DEBUG["on"] = False
     try:
-        _register_commands()
+        _register_commands(invoked_command(sys.argv[1:] if argv is None else list(argv)))
         result = app(args=argv, standalone_mode=False)
     except InputError as exc:
         _fail(str(exc), 2)

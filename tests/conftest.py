@@ -35,7 +35,7 @@ def isolated_cli(monkeypatch, capsys, command_module, *prefix: str):
         """test app"""
 
     monkeypatch.setattr(cli, "app", app)
-    monkeypatch.setattr(cli, "_register_commands", lambda: command_module.register(app))
+    monkeypatch.setattr(cli, "_register_commands", lambda *_: command_module.register(app))
 
     def run(*args):
         with pytest.raises(SystemExit) as exc:

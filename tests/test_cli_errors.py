@@ -151,7 +151,7 @@ def test_debug_option_of_the_root_shows_the_traceback(monkeypatch, capsys, kind)
     app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
     app.callback()(cli._root)  # the real root callback, with its --debug option
     monkeypatch.setattr(cli, "app", app)
-    monkeypatch.setattr(cli, "_register_commands", lambda: _Failing.register(app))
+    monkeypatch.setattr(cli, "_register_commands", lambda *_: _Failing.register(app))
     with pytest.raises(SystemExit) as exc:
         cli.main(["--debug", "boom", kind])
     err = capsys.readouterr().err
