@@ -163,7 +163,7 @@ def build_scene(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> TargetScene
         offset_m=max(1e-5 * radius, 1e-9),
         n_faces=int(len(faces)),
         triangles=small_scene_triangles(centred.astype(np.float32), faces,
-                                        cuda=is_cuda(mi.variant())),
+                                        cuda=is_cuda(mi.variant() or "")),
     )
 
 
