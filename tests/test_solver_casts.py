@@ -36,6 +36,8 @@ def _mesh(name):
         return MeshArrays(*plate_arrays(Trihedral((0.1, 0.08, 0.06)).plates()))
     if name == "dihedral":
         return MeshArrays(*plate_arrays(Dihedral((0.08, 0.05)).plates()))
+    if name == "square_trihedral":  # 6 triangles: each square face split along a diagonal
+        return MeshArrays(*plate_arrays(Trihedral((0.06,) * 3, square=True).plates()))
     rng = np.random.default_rng(3)
     return MeshArrays(rng.normal(0.0, 0.03, (12, 3)), rng.integers(0, 12, (10, 3)))
 
@@ -138,7 +140,8 @@ def test_small_scenes_take_the_exhaustive_test_on_the_cpu():
     assert build_scene(large).triangles is None
 
 
-@pytest.mark.parametrize("name", ["trihedral", "dihedral", "random_triangles"])
+@pytest.mark.parametrize("name", ["trihedral", "dihedral", "square_trihedral",
+                                  "random_triangles"])
 def test_exhaustive_casts_match_embree(name, monkeypatch):
     """The same solve cast by the exhaustive test and by Embree. The two compute the same
     float32 test in different arithmetic, so they may disagree only for rays within rounding
@@ -159,7 +162,7 @@ def test_exhaustive_casts_match_embree(name, monkeypatch):
 
 
 
-@pytest.mark.parametrize("name", ["trihedral", "random_triangles"])
+@pytest.mark.parametrize("name", ["trihedral", "square_trihedral", "random_triangles"])
 def test_exhaustive_and_embree_differ_only_on_ambiguous_rays(name, monkeypatch):
     """Ray by ray, on 200 000 random rays through the target: wherever the exhaustive test
     and Embree disagree (hit or not, facet, or t beyond 1e-6 of the target's size divided by
