@@ -150,7 +150,8 @@ def test_exhaustive_casts_match_embree(name, monkeypatch):
     solves (8 rays/λ, 13 directions, 2-5 M hits) that is a few rays at most. So the hit
     counts agree to 8, and S, where each such ray moves a few tubes' terms (each ≤ 1e-4 of
     the strongest direction's |S|, which sums ≳ 1e4 tubes), to 1e-3 of max |S|. (Measured
-    when written, AMD EPYC: 1, 0 and 8 hits; 1.2e-4, 1.1e-5, 6.2e-4 of max |S|.)"""
+    when written, AMD EPYC, trihedral, dihedral, square trihedral, random triangles: 1, 0, 0
+    and 8 hits; 1.2e-4, 1.1e-5, 1.2e-5, 6.2e-4 of max |S|.)"""
     mesh = _mesh(name)
     s_bvh, st_bvh = _solve(mesh, 0.6, monkeypatch, small_scene_max_faces=0)
     s_ex, st_ex = _solve(mesh, 0.6, monkeypatch, small_scene_max_faces=16)  # (10 random too)
