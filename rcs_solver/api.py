@@ -28,7 +28,7 @@ from rcs_solver.dataset import make_dataset, records_from_arrays, total_amplitud
 from rcs_solver.grid import batch_directions, batches, plan_directions
 from rcs_solver.radiation import Accumulator
 from rcs_solver.scene import TargetScene, build_scene
-from rcs_solver.tracer import trace_batch
+from rcs_solver.tracer import TRACE_COUNTERS, trace_batch
 
 if TYPE_CHECKING:  # xarray and trimesh are imported only where a Dataset or a mesh is made
     import trimesh
@@ -336,8 +336,7 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     offset_dev = dr.opaque(mi.Float, target.offset_m)
 
     sums = np.zeros((plan.n_directions, len(freq), 4, 2, 2), dtype=np.complex128)
-    counters = {"rays": 0, "casts": 0, "shadow_tests": 0, "hits": 0,
-                "occlusion_first_casts": 0, "exhaustive_casts": 0, "batches": 0}
+    counters = {"rays": 0, **dict.fromkeys(TRACE_COUNTERS, 0), "batches": 0}
     if timings is not None:
         timings["host_planning"] = time.perf_counter() - t_start
     for batch in batches(plan, int(max_rays_per_batch)):
@@ -358,8 +357,7 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
                 time.perf_counter() - t_host
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts",
-                    "exhaustive_casts"):
+        for key in TRACE_COUNTERS:
             counters[key] += result[key]
     t_host = time.perf_counter()
     s_dir = radiation.finish(sums, k, plan.r_hat, target.center_m)

@@ -69,7 +69,7 @@ from rcs_solver.grid import (
 )
 from rcs_solver.radiation import Accumulator
 from rcs_solver.scene import TargetScene
-from rcs_solver.tracer import trace_batch
+from rcs_solver.tracer import TRACE_COUNTERS, trace_batch
 
 DEFAULT_SPACING_FACTOR = 6.0
 #: Self-intersection offset in float32 ulps of the largest scene coordinate (at least).
@@ -272,8 +272,7 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     r2_dev = dr.opaque(mi.Float, float((scene.radius_m * 1.001 + 4 * scene.offset_m) ** 2))
 
     sums = np.zeros((plan.n_directions, len(freq), 4, 2, 2), dtype=np.complex128)
-    counters = {"rays": 0, "casts": 0, "shadow_tests": 0, "hits": 0,
-                "occlusion_first_casts": 0, "exhaustive_casts": 0, "batches": 0,
+    counters = {"rays": 0, **dict.fromkeys(TRACE_COUNTERS, 0), "batches": 0,
                 "foreign_hits": 0}
     mode = dr.ReduceMode.Local if scene.cuda else dr.ReduceMode.Auto
     for batch in batches(plan, int(max_rays_per_batch)):
@@ -295,8 +294,7 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
         counters["foreign_hits"] += int(np.asarray(foreign)[0])
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in ("casts", "shadow_tests", "hits", "occlusion_first_casts",
-                    "exhaustive_casts"):
+        for key in TRACE_COUNTERS:
             counters[key] += result[key]
     if counters["foreign_hits"]:
         raise RuntimeError(f"{counters['foreign_hits']} ray hit(s) landed on a neighbouring "

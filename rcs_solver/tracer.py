@@ -116,6 +116,8 @@ def _reflect(v, n):
     return v - 2.0 * dr.dot(n, v) * n
 
 
+#: The counters :func:`trace_batch` returns (summed over batches by the solvers).
+TRACE_COUNTERS = ("casts", "shadow_tests", "hits", "occlusion_first_casts", "exhaustive_casts")
 #: Parts of a solve that ``trace_batch(..., skip=...)`` can leave out (profiling only).
 SKIPPABLE = ("shadow_tests", "radiation")
 #: The stages of a solve timed by ``trace_batch(..., timings=...)`` (the profile split).
@@ -185,8 +187,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
                          -values_all.r_hat), coherent=True)
     dr.eval(t, prim, valid)
     clock.lap("primary_casts", t, prim, valid)
-    stats = {"casts": batch.n_rays, "shadow_tests": 0, "hits": 0, "occlusion_first_casts": 0,
-             "exhaustive_casts": 0}
+    stats = dict.fromkeys(TRACE_COUNTERS, 0) | {"casts": batch.n_rays}
     state = None  # (origin, d, u1, path, j) of the rays that hit, after the first bounce
 
     def leg(order, idx, state, t, prim):
