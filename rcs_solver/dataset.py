@@ -1,8 +1,10 @@
 """The solver's result as an ``xarray.Dataset`` (CONVENTIONS.md, "Results on disk").
 
-Dimensions: ``freq`` (Hz), ``theta`` and ``phi`` (rad; degree copies as ``theta_deg``,
-``phi_deg``), ``rx`` and ``tx`` (``"V"`` = θ̂, ``"H"`` = φ̂) and ``order`` (bounce order at which
-the PO current radiated: ``"1"``, ``"2"``, ``"3"``, ``"4+"``).
+Dimensions: ``freq`` (Hz), ``theta`` and ``phi`` (rad, CONVENTIONS.md; degree copies as
+``theta_deg``, ``phi_deg``, indexed too, so that ``ds.sel(theta_deg=54.7356, method="nearest")``
+works beside ``ds.sel(theta=0.9553, method="nearest")``), ``rx`` and ``tx`` (``"V"`` = θ̂,
+``"H"`` = φ̂) and ``order`` (bounce order at which the PO current radiated: ``"1"``, ``"2"``,
+``"3"``, ``"4+"``).
 
 Variables (each with a ``units`` attribute):
 
@@ -15,7 +17,8 @@ Variables (each with a ``units`` attribute):
 * ``n_rays`` (theta, phi): ray tubes launched per direction.
 
 netCDF has no complex type: :func:`write_netcdf` stores complex variables as ``<name>_real`` and
-``<name>_imag``, and :func:`read_netcdf` joins them again.
+``<name>_imag``, and :func:`read_netcdf` joins them again. netCDF keeps no index either:
+:func:`read_netcdf` indexes ``theta_deg`` and ``phi_deg`` again (:func:`index_degrees`).
 """
 
 from __future__ import annotations
@@ -82,6 +85,19 @@ def make_dataset(freq_hz: np.ndarray, theta_rad: np.ndarray, phi_rad: np.ndarray
         },
         attrs=attrs,
     )
+    return index_degrees(ds)
+
+
+#: Non-dimension coordinates indexed beside their dimension (selection by degrees).
+DEGREE_COORDS = ("theta_deg", "phi_deg")
+
+
+def index_degrees(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with :data:`DEGREE_COORDS` indexed (``xarray.Dataset.set_xindex``), where present
+    and not indexed yet; the dimension coordinates stay in radians."""
+    for name in DEGREE_COORDS:
+        if name in ds.coords and name not in ds.xindexes and ds[name].ndim == 1:
+            ds = ds.set_xindex(name)
     return ds
 
 
@@ -149,4 +165,4 @@ def read_netcdf(path: Path) -> xr.Dataset:
             base = name[:-5]
             ds[base] = (ds[name] + 1j * ds[base + "_imag"]).assign_attrs(ds[name].attrs)
             ds = ds.drop_vars([name, base + "_imag"])
-    return ds
+    return index_degrees(ds)

@@ -48,7 +48,10 @@ def test_export_then_import_inspects_the_same(tmp_path, suffix):
     res = cornercal("geometry", "--target", "square-trihedral", "--leg", "0.2",
                     "--skew-deg", "1,0,-1", "--thickness", "0.002", "--out", str(out))
     assert res.returncode == 0, res.stderr
-    back = cornercal("geometry", "--mesh", str(out), "--unit", "m", "--target",
+    # STL/PLY/OBJ carry no unit (cornercal writes m); a STEP declares its own (mm), and a
+    # conflicting --unit would be refused (issue 23), so it gets none.
+    unit = [] if suffix == "step" else ["--unit", "m"]
+    back = cornercal("geometry", "--mesh", str(out), *unit, "--target",
                      "square-trihedral", "--inspect", "--json")
     assert back.returncode == 0, back.stderr
     out_json = json.loads(back.stdout)
@@ -79,6 +82,9 @@ def test_export_then_import_inspects_the_same(tmp_path, suffix):
     (["--mesh", "EMPTY", "--unit", "mm"], "--mesh"),
     (["--mesh", "GARBAGE", "--unit", "mm"], "--mesh"),
     (["--mesh", "MODEL", "--unit", "um"], "--unit"),
+    (["--leg", "10cm", "--legs", "0.1,0.1,1deg"], "--legs"),
+    (["--thickness", "30mm"], "--thickness"),
+    (["--target", "sphere", "--radius", "5GHz"], "--radius"),
 ])
 def test_bad_input_is_one_line_exit_2_and_leaves_no_file(tmp_path, args, parameter):
     model = tmp_path / "model.stl"

@@ -1,7 +1,11 @@
 """`cornercal rcs --batch requests.jsonl` (issue 12): many requests, one process.
 
 Each good line must give what a separate `cornercal rcs --json` call prints for the same
-options; each bad line one `{"error": ...}` naming the bad option, and the batch goes on.
+options (its list of records, each record carrying `"line"`, the input line it answers); each
+bad line one `{"line": N, "error": "line N: ..."}` naming the bad option, and the batch goes
+on. Issue 23: blank and `#` lines are no request,
+every answer says which input line it answers, relative mesh paths are read from the batch
+file's folder, `--echo` repeats the request.
 
 Tolerance of the comparison: the solver is not bitwise deterministic (Dr.Jit's per-thread
 accumulation buffers are filled by whichever thread takes a block of rays, so float64 sums are
@@ -36,6 +40,23 @@ def single(capsys, *args) -> list[dict]:
     code, out, err = run_cli(capsys, "rcs", "--json", *args)
     assert code in (0, None), err
     return json.loads(out)
+
+
+def answer_of(line: str) -> dict:
+    """One output line as {"line", "records"} or {"line", "error"} (+ "request" with --echo):
+    a list of records must name one input line in every record."""
+    got = json.loads(line)
+    if isinstance(got, dict):
+        assert got["error"].startswith(f"line {got['line']}: ")
+        got["error"] = got["error"][len(f"line {got['line']}: "):]
+        return got
+    lines = {r["line"] for r in got}
+    assert len(lines) == 1, got
+    out = {"line": lines.pop(), "records": got}
+    if "request" in got[0]:
+        assert all(r["request"] == got[0]["request"] for r in got)
+        out["request"] = got[0]["request"]
+    return out
 
 
 def assert_same_records(got: list[dict], want: list[dict]) -> None:
@@ -78,17 +99,19 @@ def test_batch_matches_separate_calls_and_reports_bad_lines(capsys, tmp_path, sm
     ]
     lines = [r if isinstance(r, str) else json.dumps(r) for r in requests]
     batch = tmp_path / "requests.jsonl"
-    batch.write_text("\n".join(lines[:4]) + "\n\n" + "\n".join(lines[4:]) + "\n")
+    batch.write_text("\n".join(lines[:4]) + "\n\n# a comment\n" + "\n".join(lines[4:]) + "\n")
     code, out, err = run_cli(capsys, "rcs", "--batch", str(batch))
     assert code == 2, err  # some lines were refused as bad input
-    answers = [json.loads(line) for line in out.strip().splitlines()]
-    assert len(answers) == len(requests)  # the blank line is no request
+    answers = [answer_of(line) for line in out.strip().splitlines()]
+    assert len(answers) == len(requests)  # the blank and the comment line are no request
+    # input line numbers: 1-4, then (after the blank line 5 and the comment line 6) 7-11
+    assert [a["line"] for a in answers] == [1, 2, 3, 4, 7, 8, 9, 10, 11]
 
-    assert answers[1]["error"].startswith("line 2: --leg:")
+    assert answers[1]["error"].startswith("--leg:")
     assert "foo" in answers[2]["error"] and "no option" in answers[2]["error"]
     assert "--batch" in answers[3]["error"] and "JSON" in answers[3]["error"]
-    assert "--bounces" in answers[5]["error"]  # line 7 of the file (after the blank line)
-    assert answers[5]["error"].startswith("line 7:")
+    assert "--bounces" in answers[5]["error"] and answers[5]["line"] == 8
+    assert "request" not in answers[0]  # only with --echo
 
     want = {
         0: single(capsys, "--target", "trihedral", "--leg", "0.1", "--freq", "77e9",
@@ -102,9 +125,9 @@ def test_batch_matches_separate_calls_and_reports_bad_lines(capsys, tmp_path, sm
     }
     want[8] = want[0]
     for i, records in want.items():
-        assert isinstance(answers[i], list), answers[i]
-        assert_same_records(answers[i], records)
-    assert len(answers[7]) == 2  # two frequencies
+        assert "records" in answers[i], answers[i]
+        assert_same_records(answers[i]["records"], records)
+    assert len(answers[7]["records"]) == 2  # two frequencies
 
 
 def test_batch_builds_each_scene_once_and_takes_command_line_defaults(capsys, tmp_path,
@@ -126,18 +149,22 @@ def test_batch_builds_each_scene_once_and_takes_command_line_defaults(capsys, tm
                      '{"leg": 0.04, "theta_deg": 54.7356}\n')
     code, out, err = run_cli(capsys, "rcs", "--leg", "0.05", "--batch", str(batch))
     assert code == 0, err
-    answers = [json.loads(line) for line in out.strip().splitlines()]
+    answers = [answer_of(line) for line in out.strip().splitlines()]
     assert len(answers) == 3 and len(built) == 2  # l = 0.05 m once, l = 0.04 m once
     assert "3 requests, 0 errors" in err
-    assert_same_records(answers[1], single(capsys, "--leg", "0.05", "--theta-deg", "50,60"))
-    assert_same_records(answers[2], single(capsys, "--leg", "0.04", "--theta-deg", "54.7356"))
+    assert_same_records(answers[1]["records"],
+                        single(capsys, "--leg", "0.05", "--theta-deg", "50,60"))
+    assert_same_records(answers[2]["records"],
+                        single(capsys, "--leg", "0.04", "--theta-deg", "54.7356"))
 
 
 def test_batch_from_stdin_and_missing_file(capsys, monkeypatch, tmp_path):
     monkeypatch.setattr("sys.stdin", io.StringIO('{"leg": 0.05}\n'))
     code, out, err = run_cli(capsys, "rcs", "--batch", "-")
     assert code == 0, err
-    (records,) = [json.loads(line) for line in out.strip().splitlines()]
+    (answer,) = [answer_of(line) for line in out.strip().splitlines()]
+    records = answer["records"]
+    assert answer["line"] == 1
     assert records[0]["VV_m2"] > 0 and np.isfinite(records[0]["HH_dbsm"])
     code, out, err = run_cli(capsys, "rcs", "--batch", str(tmp_path / "missing.jsonl"))
     assert code == 2 and out == "" and "--batch" in err and len(err.strip().splitlines()) == 1
@@ -145,3 +172,29 @@ def test_batch_from_stdin_and_missing_file(capsys, monkeypatch, tmp_path):
     nested.write_text('{"batch": "other.jsonl"}\n')
     code, out, err = run_cli(capsys, "rcs", "--batch", str(nested))
     assert code == 2 and "--batch" in json.loads(out)["error"]
+
+
+def test_batch_relative_mesh_paths_and_echo(capsys, tmp_path, small_stl, monkeypatch):
+    """A relative mesh path is read from the batch file's folder, not the current one; a
+    missing one names where it was looked for; --echo repeats each request as written."""
+    folder = tmp_path / "jobs"
+    folder.mkdir()
+    small_stl.rename(folder / "part.stl")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # the current folder holds no part.stl
+    requests = [{"mesh": "part.stl", "unit": "mm"}, {"mesh": "missing.stl", "unit": "mm"},
+                "{broken"]
+    batch = folder / "r.jsonl"
+    batch.write_text("\n".join(r if isinstance(r, str) else json.dumps(r) for r in requests))
+    code, out, err = run_cli(capsys, "rcs", "--batch", str(batch), "--echo")
+    assert code == 2, err
+    answers = [answer_of(line) for line in out.strip().splitlines()]
+    assert [a["line"] for a in answers] == [1, 2, 3]
+    assert [a["request"] for a in answers] == [requests[0], requests[1], "{broken"]
+    assert_same_records(answers[0]["records"], single(
+        capsys, "--mesh", str(folder / "part.stl"), "--unit", "mm"))
+    message = answers[1]["error"]
+    assert "--mesh" in message and str(folder / "missing.stl") in message, message
+    code, _, err = run_cli(capsys, "rcs", "--echo")  # --echo alone means nothing
+    assert code == 2 and "--echo" in err and "--batch" in err

@@ -7,19 +7,26 @@ whose values are what the command line takes::
 
     {"target": "trihedral", "leg": 0.1, "freq": "77e9", "theta_deg": "50:60:1", "phi_deg": "45",
      "orders": "3"}
+    # a comment line; blank lines are allowed too
     {"mesh": "reflector.stl", "unit": "mm", "theta_deg": 54.7356}
 
 Numbers may be written as JSON numbers or strings, a list stands for a comma list
 (``"legs": [0.1, 0.1, 0.1]``), ``null`` for "not given". Every line goes through the same
 option parser as the command line (so the same values are accepted and the same errors name the
 option); options given on the command line beside ``--batch`` are the defaults of every request.
+A relative ``mesh`` path in a request is found in the batch file's folder (stdin: the current
+folder); a missing one is refused saying where it was looked for.
 
-Output: one line per request, in order: what ``rcs --json`` prints for it, or
-``{"error": "line N: ..."}`` naming the bad option, and the batch goes on with the next line.
-Blank lines are skipped (they are no request). Each line is flushed as soon as it is solved, so
+Output: one line per request, in order: what ``rcs --json`` prints for it (a list of
+records), each record carrying ``"line"``, the request's line number in the input; or
+``{"line": N, "error": "line N: ..."}`` naming the bad option, and the batch goes on with the
+next line. So output line k answers the input line its ``"line"`` names. Blank lines and lines
+starting with ``#`` are no request (no answer). ``rcs --batch FILE --echo`` adds
+``"request"`` to every record and error: the request as read (the JSON object, or the line's
+text when it is no JSON). Each line is flushed as soon as it is solved, so
 an interrupted batch keeps what it printed; stderr gets a running count on a terminal and a
 summary line at the end. Exit code: 0 when every request succeeded, 2 when one
-was refused as bad input, 1 when one failed inside. Scenes are cached per target (parameters;
+was refused as bad input, 3 when one failed inside (an internal error). Scenes are cached per target (parameters;
 or mesh file, unit, size and modification time) and Dr.Jit reuses its compiled kernels, so
 only the first request of a kind pays for meshing and compilation.
 """
@@ -37,7 +44,7 @@ import typer
 from geometry.errors import InputError
 
 #: The batch's own option (not allowed inside a request) and the output flag (always on).
-NOT_IN_REQUEST = ("batch",)
+NOT_IN_REQUEST = ("batch", "echo")
 IGNORED_KEYS = ("json",)
 
 
@@ -138,17 +145,37 @@ def _lines(path: Path) -> Iterator[str]:
         yield from fh
 
 
-def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], str],
-              ctx=None) -> int:
+def _resolve_mesh(request, folder: Path):
+    """``request`` with a relative ``mesh`` path joined to ``folder`` (the batch file's); a
+    missing file is refused naming both the path as written and where it was looked for."""
+    if not isinstance(request, dict):
+        return request
+    key = next((k for k in request if str(k).replace("-", "_") == "mesh"), None)
+    if key is None or not isinstance(request[key], str):
+        return request
+    written = Path(request[key]).expanduser()
+    found = written if written.is_absolute() else folder / written
+    if not found.is_file():
+        where = "" if written.is_absolute() else \
+            f" (relative paths are read from the batch file's folder {folder})"
+        raise InputError("--mesh", f"must be a readable file; looked for {found}{where}",
+                         request[key])
+    return {**request, key: str(found)}
+
+
+def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], list],
+              ctx=None, echo: bool = False) -> int:
     """Answer every request of ``path`` (``-`` = stdin); returns the exit code (0, 2 or 1).
 
     ``command``: the ``rcs`` function (its options define the keys); ``solve_line``: converted
-    options -> the ``rcs --json`` line; ``ctx``: the Typer context of the ``rcs`` call, whose
-    command-line options become every request's defaults.
+    options -> the records ``rcs --json`` prints; ``ctx``: the Typer context of the ``rcs``
+    call, whose command-line options become every request's defaults; ``echo``: repeat each
+    request in its answer.
     """
     if str(path) != "-" and not Path(path).is_file():
         raise InputError("--batch", "must be a readable JSON-lines file (or - for stdin)",
                          str(path))
+    folder = Path.cwd() if str(path) == "-" else Path(path).resolve().parent
     click_cmd = _click_command(command)
     names = _option_names(click_cmd)
     flags = _flag_options(click_cmd)
@@ -158,39 +185,45 @@ def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], str],
     progress = sys.stderr.isatty()  # a running count on a terminal; the summary always
     t0 = time.perf_counter()
     for number, line in enumerate(_lines(path), start=1):
-        if not line.strip():
+        text = line.strip()
+        if not text or text.startswith("#"):
             continue
         n_req += 1
+        answer: dict = {"line": number}
+        records: list | None = None
+        request = text
         try:
             try:
-                request = json.loads(line)
+                request = json.loads(text)
             except json.JSONDecodeError as exc:
                 raise InputError("--batch", "each line must be one JSON object",
                                  f"{exc.msg} at column {exc.colno}") from None
-            argv = base + request_argv(request, names, flags)
+            argv = base + request_argv(_resolve_mesh(request, folder), names, flags)
             params = dict(click_cmd.make_context("rcs", argv).params)
             for key in NOT_IN_REQUEST + ("as_json",):
                 params.pop(key, None)
             params.pop("ctx", None)
-            out = solve_line(params)
+            records = solve_line(params)
         except (InputError, typer.TyperException) as exc:
             message = exc.format_message() if isinstance(exc, typer.TyperException) else str(exc)
-            out, code = json.dumps({"error": f"line {number}: {message}"}), 2
+            answer["error"], code = f"line {number}: {message}", 2
         except (KeyboardInterrupt, SystemExit):
             raise
         except MemoryError as exc:
-            out = json.dumps({"error": f"line {number}: out of memory ({exc})"})
-            code = 1
+            answer["error"], code = f"line {number}: out of memory ({exc})", 3
         except Exception as exc:  # noqa: BLE001 - a failure inside: reported, batch goes on
-            out = json.dumps({"error": f"line {number}: internal error: "
-                                       f"{type(exc).__name__}: {exc}"})
-            code = 1
+            answer["error"] = f"line {number}: internal error: {type(exc).__name__}: {exc}"
+            code = 3
         else:
             code = 0
+        extra = {"line": number, **({"request": request} if echo else {})}
         if code:
             n_err += 1
-            worst = 1 if 1 in (worst, code) else 2
-        typer.echo(out)
+            worst = 3 if 3 in (worst, code) else 2
+            out = {**extra, "error": answer["error"]}
+        else:  # the records of ``rcs --json``, each told which input line it answers
+            out = [{**extra, **r} for r in records]
+        typer.echo(json.dumps(out))
         sys.stdout.flush()
         if progress:
             sys.stderr.write(f"\rbatch: {n_req} requests, {n_err} errors")

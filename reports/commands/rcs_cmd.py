@@ -18,7 +18,6 @@ without building an xarray Dataset.
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -32,6 +31,7 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
+from reports.commands.quantities import ANGLE, FREQUENCY, value_list
 from reports.commands.target_options import (
     BowOpt,
     CorrOpt,
@@ -57,15 +57,17 @@ from reports.commands.target_options import (
 if TYPE_CHECKING:
     import numpy as np
 
-MAX_VALUES = 1_000_000
 BORESIGHT_THETA_DEG = "54.7356103172"
 
 FreqOpt = Annotated[str, typer.Option(
-    "--freq", help="Frequency in Hz: value, comma list or START:STOP:STEP (inclusive).")]
+    "--freq", help="Frequency: bare numbers in Hz (77e9) or with a unit (77GHz; Hz, kHz, MHz, "
+                   "GHz): value, comma list or START:STOP:STEP (inclusive, 76GHz:81GHz:1GHz).")]
 ThetaOpt = Annotated[str, typer.Option(
-    "--theta-deg", help="θ in degrees from +z: value, comma list or START:STOP:STEP.")]
+    "--theta-deg", help="θ from +z: bare numbers in degrees, or with a unit (deg, rad, mrad, "
+                        "arcmin): value, comma list or START:STOP:STEP.")]
 PhiOpt = Annotated[str, typer.Option(
-    "--phi-deg", help="φ in degrees from +x: value, comma list or START:STOP:STEP.")]
+    "--phi-deg", help="φ from +x: bare numbers in degrees, or with a unit (deg, rad, mrad, "
+                      "arcmin): value, comma list or START:STOP:STEP.")]
 RpwOpt = Annotated[float, typer.Option(
     "--rays-per-wavelength", help="Ray-tube density per wavelength at the highest frequency.")]
 BouncesOpt = Annotated[int, typer.Option("--bounces", help="Most reflections followed per ray.")]
@@ -76,36 +78,43 @@ VariantOpt = Annotated[str | None, typer.Option(
                       "else LLVM).")]
 
 
+#: The unit of each value-list option's bare numbers (reports.commands.quantities).
+VALUE_UNITS = {"--freq": (FREQUENCY, "Hz"), "--theta-deg": (ANGLE, "deg"),
+               "--phi-deg": (ANGLE, "deg")}
+#: Smallest target, in wavelengths at the lowest frequency, that PO applies to: below this
+#: the request is refused (it is almost always a unit slip, ``--freq 77`` meant as GHz).
+MIN_SIZE_WAVELENGTHS = 2.0
+
+
 def parse_values(parameter: str, text: str) -> np.ndarray:
-    """One number, a comma list, or an inclusive ``START:STOP:STEP`` range, as floats."""
+    """One value, a comma list, or an inclusive ``START:STOP:STEP`` range, as floats in the
+    option's bare unit (Hz, degrees); values may carry units (``77GHz``, ``1deg``)."""
     import numpy as np
 
-    text = str(text).strip()
-    if not text:
-        raise InputError(parameter, "needs a value, a comma list or START:STOP:STEP", "nothing")
-    try:
-        if ":" in text:
-            parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, step = parts
-            if not all(math.isfinite(v) for v in parts):
-                raise InputError(parameter, "range bounds and step must be finite", text)
-            if step <= 0:
-                raise InputError(parameter, "range step must be > 0", text)
-            if stop < start:
-                raise InputError(parameter, "range needs STOP >= START", text)
-            count = int(math.floor((stop - start) / step + 1e-9)) + 1
-            if count > MAX_VALUES:
-                raise InputError(parameter, f"range gives more than {MAX_VALUES} values", text)
-            return start + step * np.arange(count)
-        values = np.array([float(p) for p in text.split(",")])
-    except ValueError:
-        raise InputError(parameter, "takes a number, a comma list or START:STOP:STEP",
-                         text) from None
-    if not np.isfinite(values).all():
-        raise InputError(parameter, "values must be finite", text)
-    return values
+    dim, bare = VALUE_UNITS.get(parameter, (FREQUENCY, "Hz"))
+    return np.array(value_list(parameter, text, dim, bare), dtype=float)
+
+
+def _short(x: float) -> str:
+    """``3.9e6`` rather than ``3.9e+06``."""
+    return f"{x:.2g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def check_electrical_size(radius_m: float, freq_hz, freq_text: str) -> None:
+    """Refuse a target smaller than :data:`MIN_SIZE_WAVELENGTHS` wavelengths at the lowest
+    frequency (``radius_m``: its bounding-sphere radius), with a hint at the likely unit slip."""
+    from rcs_solver.api import C0_M_PER_S  # = scipy.constants.c, without scipy's import time
+
+    f_min = float(min(freq_hz))
+    wavelength = C0_M_PER_S / f_min
+    size = 2.0 * radius_m
+    if size >= MIN_SIZE_WAVELENGTHS * wavelength:
+        return
+    hint = "physical optics needs a target of at least 2 wavelengths"
+    if f_min < 1e6:
+        hint += f"; did you mean {f_min:g}GHz?"
+    raise InputError("--freq", f"at {f_min:.4g} Hz λ = {_short(wavelength)} m, and the target is "
+                     f"{size:.3g} m across (< {MIN_SIZE_WAVELENGTHS:g} λ); {hint}", freq_text)
 
 
 def parse_orders(text: str | None) -> list[int] | None:
@@ -199,6 +208,7 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
     chosen = variant_mod.select_variant(variant)
     scene, attrs = _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                  fold_deg, radius, mesh, unit, chosen, defects=defects)
+    check_electrical_size(scene.radius_m, freq_hz, freq)
     if defects is not None:
         attrs = {**attrs, "defects": json.dumps(defects.as_dict())}
     return solve_arrays(scene, freq_hz, theta_rad, phi_rad,
@@ -246,16 +256,23 @@ def rcs(
     batch: Annotated[Path | None, typer.Option(
         "--batch", help="JSON-lines file of requests ('-' = stdin): one object per line whose "
                         "keys are these options without the dashes ('-' written '_'), e.g. "
-                        '{"leg": 0.1, "theta_deg": "50:60:1"}; prints one line per request '
-                        "(the --json output, or {\"error\": ...}); options given here are "
+                        '{"leg": 0.1, "theta_deg": "50:60:1"}; blank and # lines are '
+                        "skipped; a relative mesh path is read from the file's folder; prints "
+                        'one line per request: {"line": N, "records": [the --json output]} or '
+                        '{"line": N, "error": ...}; options given here are '
                         "every request's defaults. Exit 0 if all succeed, 2 if one was "
                         "refused, 1 if one failed inside.")] = None,
+    echo: Annotated[bool, typer.Option(
+        "--echo", help="With --batch: repeat each request in its answer (key \"request\").")
+    ] = False,
 ) -> None:
     """Monostatic RCS (PO-SBR) of a target: σ per channel VV, HH, VH, HV in dBsm and m²."""
+    if echo and batch is None:
+        raise InputError("--echo", "applies with --batch only", None)
     if batch is not None:
         from reports.commands.rcs_batch import run_batch
 
-        code = run_batch(batch, rcs, _batch_solve, ctx)
+        code = run_batch(batch, rcs, _batch_solve, ctx, echo=echo)
         if code:
             raise typer.Exit(code)
         return
@@ -280,14 +297,14 @@ def rcs(
     Console().print(table)
 
 
-def _batch_solve(params: dict) -> str:
-    """One request of ``rcs --batch``: its ``rcs --json`` line (``params``: the converted
-    options of ``rcs``, without ``as_json`` and ``batch``)."""
+def _batch_solve(params: dict) -> list[dict]:
+    """One request of ``rcs --batch``: the records of its ``rcs --json`` output (``params``:
+    the converted options of ``rcs``, without ``as_json``, ``batch`` and ``echo``)."""
     params = dict(params)
     defect_keys = ("bow_mm", "flatness_mm", "roughness_um", "corr_mm", "seam_gap_mm", "seed")
     params["defects"] = defects_from_options(*(params.pop(k, None) for k in defect_keys[:-1]),
                                              params.pop("seed", 0) or 0)
-    return json.dumps(_solution(**params).records())
+    return _solution(**params).records()
 
 
 def pattern(

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.quantities import ANGLE, LENGTH, quantities, quantity
 
 if TYPE_CHECKING:  # imported where used: `cornercal --help` loads neither numpy nor trimesh
     import trimesh
@@ -25,54 +26,76 @@ TARGETS = ("trihedral", "square-trihedral", "dihedral", "plate", "sphere")
 
 TargetOpt = Annotated[str, typer.Option(
     "--target", help="trihedral | square-trihedral | dihedral | plate | sphere.")]
-LegOpt = Annotated[float, typer.Option("--leg", help="Nominal leg length l in m (all three).")]
+LegOpt = Annotated[str, typer.Option(
+    "--leg", help="Nominal leg length l (all three): bare in m, or with a unit (100mm).")]
 LegsOpt = Annotated[str | None, typer.Option(
-    "--legs", help="Three leg lengths lx,ly,lz in m (overrides --leg).")]
+    "--legs", help="Three leg lengths lx,ly,lz, bare in m or with units (overrides --leg).")]
 SkewOpt = Annotated[str | None, typer.Option(
-    "--skew-deg", help="Dihedral errors δ_xy_yz,δ_yz_zx,δ_zx_xy in degrees (+ = obtuse).")]
-ThicknessOpt = Annotated[float, typer.Option(
-    "--thickness", help="Plate thickness in m; 0 = zero-thickness surfaces.")]
+    "--skew-deg", help="Dihedral errors δ_xy_yz,δ_yz_zx,δ_zx_xy, bare in degrees or with units "
+                       "(deg, rad, mrad, arcmin); + = obtuse.")]
+ThicknessOpt = Annotated[str, typer.Option(
+    "--thickness", help="Plate thickness, bare in m or with a unit (2mm); 0 = zero-thickness "
+                        "surfaces.")]
 PoseOpt = Annotated[str | None, typer.Option(
-    "--pose-deg", help="Installation pose dtheta,dphi,roll in degrees.")]
+    "--pose-deg", help="Installation pose dtheta,dphi,roll, bare in degrees or with units.")]
 SizeOpt = Annotated[str | None, typer.Option(
-    "--size", help="Plate or dihedral size A,B in m (dihedral: plate width, fold length).")]
-FoldOpt = Annotated[float | None, typer.Option(
-    "--fold-deg", help="Dihedral fold angle in degrees (default 90).")]
-RadiusOpt = Annotated[float | None, typer.Option(
-    "--radius", help="Sphere radius in m (default 0.05).")]
+    "--size", help="Plate or dihedral size A,B, bare in m or with units (dihedral: plate "
+                   "width, fold length).")]
+FoldOpt = Annotated[str | None, typer.Option(
+    "--fold-deg", help="Dihedral fold angle, bare in degrees or with a unit (default 90).")]
+RadiusOpt = Annotated[str | None, typer.Option(
+    "--radius", help="Sphere radius, bare in m or with a unit (default 0.05 m).")]
 MeshOpt = Annotated[Path | None, typer.Option(
     "--mesh", help="A user's model (STL/OBJ/PLY/STEP) instead of a generated --target.")]
 UnitOpt = Annotated[str | None, typer.Option(
-    "--unit", help="Length unit of --mesh numbers: m, cm, mm, um, in, ft (STEP carries its own).")]
+    "--unit", help="Length unit of --mesh numbers: m, cm, mm, um, in, ft; required for "
+                   "STL/PLY/OBJ; for a STEP only if it declares no unit (a conflicting one is "
+                   "refused).")]
 # Plate defects (issue 13, geometry.defects): trihedrals only, zero thickness.
 BowOpt = Annotated[str | None, typer.Option(
-    "--bow-mm", help="Plate bow: sagitta H at the centroid in mm, one value or H1,H2,H3 "
-                     "(plates xy,yz,zx); > 0 bows towards the inside.")]
-FlatnessOpt = Annotated[float | None, typer.Option(
-    "--flatness-mm", help="Flatness zone T in mm (ISO 1101): a random smooth deformation "
+    "--bow-mm", help="Plate bow: sagitta H at the centroid, bare in mm or with units, one "
+                     "value or H1,H2,H3 (plates xy,yz,zx); > 0 bows towards the inside.")]
+FlatnessOpt = Annotated[str | None, typer.Option(
+    "--flatness-mm", help="Flatness zone T, bare in mm or with a unit (ISO 1101): a random "
+                          "smooth deformation "
                           "filling a zone of width T about each plate's best-fit plane.")]
-RoughnessOpt = Annotated[float | None, typer.Option(
-    "--roughness-um", help="Surface roughness Rq in µm (Gaussian random surface; needs "
+RoughnessOpt = Annotated[str | None, typer.Option(
+    "--roughness-um", help="Surface roughness Rq, bare in µm or with a unit (Gaussian random "
+                           "surface; needs "
                            "--corr-mm; Ra = Rq·√(2/π)).")]
-CorrOpt = Annotated[float | None, typer.Option(
-    "--corr-mm", help="Correlation length LC of the roughness in mm (mesh edge <= LC/4).")]
-SeamOpt = Annotated[float | None, typer.Option(
-    "--seam-gap-mm", help="Seam gap G in mm: each plate stops G short of the fold lines.")]
+CorrOpt = Annotated[str | None, typer.Option(
+    "--corr-mm", help="Correlation length LC of the roughness, bare in mm or with a unit "
+                      "(mesh edge <= LC/4).")]
+SeamOpt = Annotated[str | None, typer.Option(
+    "--seam-gap-mm", help="Seam gap G, bare in mm or with a unit: each plate stops G short of "
+                          "the fold lines.")]
 DefectSeedOpt = Annotated[int, typer.Option(
     "--seed", help="Seed of the random flatness and roughness shapes (recorded).")]
 
 
-def parse_floats(parameter: str, text: str, count: int, what: str) -> tuple[float, ...]:
-    """``"a,b,c"`` -> floats; an error naming ``parameter`` unless ``count`` finite numbers."""
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(parameter, f"takes {count} comma-separated {what}", text) from None
-    if len(values) != count:
-        raise InputError(parameter, f"takes {count} comma-separated {what}", text)
-    if not all(math.isfinite(v) for v in values):
-        raise InputError(parameter, f"takes {count} finite {what}", text)
-    return values
+def length_m(parameter: str, value, bare: str = "m") -> float:
+    """A length in m from ``value`` (bare numbers in ``bare``, or ``"2mm"``, ``"100um"``)."""
+    return quantity(parameter, value, LENGTH, bare)[0] * LENGTH.factor(bare)
+
+
+def lengths_m(parameter: str, text, count: int, bare: str = "m") -> tuple[float, ...]:
+    """``count`` comma-separated finite lengths in m (bare numbers in ``bare``)."""
+    return tuple(v * LENGTH.factor(bare) for v in quantities(parameter, text, LENGTH, bare, count))
+
+
+def angles_rad(parameter: str, text, count: int) -> tuple[float, ...]:
+    """``count`` comma-separated finite angles in rad (bare numbers in degrees)."""
+    return tuple(math.radians(v) for v in quantities(parameter, text, ANGLE, "deg", count))
+
+
+def _optional_mm(parameter: str, value, bare: str = "mm") -> float:
+    """An optional defect size in m (0 when not given), bare numbers in ``bare``."""
+    if value is None:
+        return 0.0
+    x = length_m(parameter, value, bare)
+    if not math.isfinite(x):
+        raise InputError(parameter, "must be a finite length", value)
+    return x
 
 
 @dataclass
@@ -96,10 +119,12 @@ class TargetChoice:
         return self.user_mesh if self.user_mesh is not None else build_mesh(self.target)
 
 
-def defects_from_options(bow_mm: str | None = None, flatness_mm: float | None = None,
-                         roughness_um: float | None = None, corr_mm: float | None = None,
-                         seam_gap_mm: float | None = None, seed: int = 0):
-    """The plate defects of the command line (mm, µm) in SI, or None when none is given."""
+def defects_from_options(bow_mm: str | None = None, flatness_mm: str | float | None = None,
+                         roughness_um: str | float | None = None,
+                         corr_mm: str | float | None = None,
+                         seam_gap_mm: str | float | None = None, seed: int = 0):
+    """The plate defects of the command line (bare mm, µm, or with units) in SI, or None when
+    none is given."""
     if all(v is None for v in (bow_mm, flatness_mm, roughness_um, corr_mm, seam_gap_mm)):
         return None
     from geometry.defects import Defects
@@ -107,33 +132,32 @@ def defects_from_options(bow_mm: str | None = None, flatness_mm: float | None = 
     bow = (0.0, 0.0, 0.0)
     if bow_mm is not None:
         parts = str(bow_mm).split(",")
-        vals = parse_floats("--bow-mm", str(bow_mm), 1 if len(parts) == 1 else 3,
-                            "sagittas in mm")
-        bow = tuple(v * 1e-3 for v in (vals * 3 if len(vals) == 1 else vals))
+        vals = lengths_m("--bow-mm", bow_mm, 1 if len(parts) == 1 else 3, "mm")
+        bow = vals * 3 if len(vals) == 1 else vals
     if corr_mm is not None and roughness_um is None:
         raise InputError("--corr-mm", "applies with --roughness-um only", corr_mm)
-    return Defects(bow_m=bow,
-                   flatness_m=0.0 if flatness_mm is None else flatness_mm * 1e-3,
-                   roughness_rq_m=0.0 if roughness_um is None else roughness_um * 1e-6,
-                   corr_m=0.0 if corr_mm is None else corr_mm * 1e-3,
-                   seam_gap_m=0.0 if seam_gap_mm is None else seam_gap_mm * 1e-3, seed=seed)
+    return Defects(bow_m=bow, flatness_m=_optional_mm("--flatness-mm", flatness_mm),
+                   roughness_rq_m=_optional_mm("--roughness-um", roughness_um, "um"),
+                   corr_m=_optional_mm("--corr-mm", corr_mm),
+                   seam_gap_m=_optional_mm("--seam-gap-mm", seam_gap_mm), seed=seed)
 
 
 def target_from_options(
     target: str = "trihedral",
-    leg: float = 0.1,
+    leg: str | float = 0.1,
     legs: str | None = None,
     skew_deg: str | None = None,
-    thickness: float = 0.0,
+    thickness: str | float = 0.0,
     pose_deg: str | None = None,
     size: str | None = None,
-    fold_deg: float | None = None,
-    radius: float | None = None,
+    fold_deg: str | float | None = None,
+    radius: str | float | None = None,
     mesh: Path | None = None,
     unit: str | None = None,
     defects=None,
 ) -> TargetChoice:
-    """Turn command-line values (degrees, comma lists) into a validated target, SI inside.
+    """Turn command-line values (bare numbers in the option's unit or with a unit, comma lists)
+    into a validated target, SI inside.
 
     ``defects``: a :class:`geometry.defects.Defects` (from :func:`defects_from_options`), checked
     against the target here (trihedrals of zero thickness), before any mesh is built."""
@@ -162,29 +186,30 @@ def target_from_options(
         if value is not None and target not in applies[option]:
             raise InputError(option, f"applies to --target {' or '.join(applies[option])} only",
                              target)
-    if target == "sphere" and thickness:
+    thickness_m = length_m("--thickness", thickness)
+    if target == "sphere" and thickness_m:
         raise InputError("--thickness", "does not apply to a sphere (a solid)", thickness)
-    if not math.isfinite(leg) or leg <= 0:
+    leg_m = length_m("--leg", leg)
+    if not math.isfinite(leg_m) or leg_m <= 0:
         raise InputError("--leg", "must be a finite length > 0 m", leg)
-    pose = tuple(math.radians(v) for v in parse_floats("--pose-deg", pose_deg, 3, "angles in "
-                                                        "degrees")) if pose_deg else (0, 0, 0)
+    pose = angles_rad("--pose-deg", pose_deg, 3) if pose_deg else (0, 0, 0)
     if target in ("trihedral", "square-trihedral"):
-        legs_m = parse_floats("--legs", legs, 3, "lengths in m") if legs else (leg, leg, leg)
+        legs_m = lengths_m("--legs", legs, 3) if legs else (leg_m, leg_m, leg_m)
         for v in legs_m:
             if not v > 0:
-                raise InputError("--legs", "each leg must be a finite length > 0 m", v)
-        errs = tuple(math.radians(v) for v in parse_floats(
-            "--skew-deg", skew_deg, 3, "angles in degrees")) if skew_deg else (0.0, 0.0, 0.0)
-        spec: Target = Trihedral(legs_m, errs, thickness, pose, square=target == "square-trihedral")
+                raise InputError("--legs", "each leg must be a finite length > 0 m", legs)
+        errs = angles_rad("--skew-deg", skew_deg, 3) if skew_deg else (0.0, 0.0, 0.0)
+        spec: Target = Trihedral(legs_m, errs, thickness_m, pose,
+                                 square=target == "square-trihedral")
     elif target in ("dihedral", "plate"):
-        size_m = parse_floats("--size", size, 2, "lengths in m") if size else (leg, leg)
+        size_m = lengths_m("--size", size, 2) if size else (leg_m, leg_m)
         if target == "plate":
-            spec = FlatPlate(size_m, thickness, pose)
+            spec = FlatPlate(size_m, thickness_m, pose)
         else:
-            fold_rad = math.radians(90.0 if fold_deg is None else fold_deg)
-            spec = Dihedral(size_m, fold_rad, thickness, pose)
+            fold_rad = math.pi / 2 if fold_deg is None else angles_rad("--fold-deg", fold_deg, 1)[0]
+            spec = Dihedral(size_m, fold_rad, thickness_m, pose)
     else:
-        spec = Sphere(0.05 if radius is None else radius)
+        spec = Sphere(0.05 if radius is None else length_m("--radius", radius))
     if defects is not None:
         from geometry.defects import check_defects
 
