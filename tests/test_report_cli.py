@@ -63,17 +63,18 @@ def test_json_summary_checks_json_and_files(tmp_path):
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)
     assert set(summary) == {"profile", "out", "n_checks", "n_passed", "n_failed", "n_findings",
-                            "checks_json"}
+                            "n_consistency", "checks_json"}
     assert summary["profile"] == "quick" and summary["n_failed"] == 0
     records = json.loads((out / "checks.json").read_text())
     checks = [c for c in records if c["kind"] == "check"]
     assert isinstance(records, list) and len(checks) == summary["n_checks"] > 0
-    assert len(records) - len(checks) == summary["n_findings"]
+    # consistency records (the same model by another route) count apart from checks and findings
+    assert len(records) - len(checks) == summary["n_findings"] + summary["n_consistency"]
     for c in records:
-        assert CHECK_KEYS | {"kind"} <= set(c) and c["kind"] in ("check", "finding")
+        assert CHECK_KEYS | {"kind"} <= set(c) and c["kind"] in ("check", "finding", "consistency")
         assert isinstance(c["name"], str)
-        # a check passes or fails; a finding does neither
-        assert isinstance(c["passed"], bool) if c["kind"] == "check" else c["passed"] is None
+        # a check or a consistency record passes or fails; a finding does neither
+        assert (c["passed"] is None) if c["kind"] == "finding" else isinstance(c["passed"], bool)
     assert summary["checks_json"] == str(out / "checks.json")
     assert "report: suites" in res.stderr  # progress on stderr, not stdout
     # Sizing table 2.4 as CSV, the dataset as netCDF, the figure as PNG.

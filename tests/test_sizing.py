@@ -301,18 +301,29 @@ def test_printed_sigma_req_itu_is_a_finding_not_a_pass():
 # --- the report's sizing section -------------------------------------------------------
 
 
-def test_sizing_section_leads_with_passing_checks_then_findings():
+def test_sizing_section_leads_with_passing_checks_then_consistency_then_findings():
     from reports.report.sections import sizing_records
     from validation.checks import tally
 
     recs = sizing_records()
     kinds = [r.kind for r in recs]
-    assert kinds == sorted(kinds)  # every "check" before every "finding"
+    # every "check" before every "consistency" record before every "finding"
+    assert kinds == sorted(kinds) and set(kinds) == {"check", "consistency", "finding"}
     t = tally(recs)
     assert t["n_failed"] == 0, [r.name for r in recs if r.failed]
-    # three presets x (sigma_req, l_min, window leg) lead the section
-    assert [r.name.split(":")[0] for r in recs[:9]] == [
+    # the consistency records gate here although the headline does not count them
+    assert t["n_consistency_failed"] == 0, [r.name for r in recs if r.inconsistent]
+    # the 13 that recompute the same link budget or round-trip it (issue 19): 3 presets x
+    # (sigma_req, l_min, window leg), Table 2.4's grid, ARS SNR0, N and l_min at float64
+    same = [r for r in recs if r.kind == "consistency"]
+    assert len(same) == 13 and t["n_consistency"] == 13
+    assert all(r.tolerance is not None and r.tolerance <= 1e-10 * max(1.0, abs(r.expected))
+               for r in same)
+    assert [r.name.split(":")[0] for r in same[:9]] == [
         f"sizing {p}" for p in PRESETS for _ in range(3)]
+    # no float64-rounding record is left among the checks
+    assert not any(r.tolerance < 1e-9 * max(1.0, abs(r.expected)) and r.tolerance > 0
+                   for r in recs if r.kind == "check")
     findings = [r for r in recs if r.kind == "finding"]
     # each printed Table 2.4 cell is a finding, none a check
     table = [r for r in findings if r.name.startswith("sizing Table 2.4")]
@@ -323,9 +334,36 @@ def test_sizing_section_leads_with_passing_checks_then_findings():
         assert r.passed is None and r.tolerance is None and r.note and r.source
 
 
+def test_every_preset_has_an_l_min_check_against_the_hand_derivation():
+    # issue 19 item 4: cornercal's own l_min is a check per preset, in m, against the literal
+    # of docs/sizing.md ("l_min by hand"), with a tolerance from 4-digit rounding (1e-3 rel.)
+    from reports.report.sections import LMIN_BY_HAND_M, sizing_records
+
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "sizing.md").read_text("utf-8")
+    assert "## l_min by hand" in docs
+    recs = {r.name: r for r in sizing_records() if r.kind == "check"}
+    assert set(LMIN_BY_HAND_M) == set(PRESETS)
+    for p in PRESETS:
+        r = recs[f"sizing {p}: l_min (eqs. 2.11-2.13) against the hand derivation"]
+        assert r.unit == "m" and r.passed and r.expected == LMIN_BY_HAND_M[p]
+        assert r.tolerance == pytest.approx(1e-3 * r.expected)
+        assert f"{LMIN_BY_HAND_M[p]:.4f}" in docs  # the literal is the one the docs derive
+
+
+def test_l_min_check_fails_for_the_seed_s_power_unit(monkeypatch):
+    # P_t = 10 dBm read as 10 dBW makes l 10^(30/40) = 5.62x shorter: the check must fail
+    from reports.report import sections
+    from validation.radar import config
+
+    monkeypatch.setattr(config, "dbm_to_w", lambda p_dbm: 10 ** (p_dbm / 10))
+    failed = [r.name for r in sections.sizing_records() if r.failed]
+    for p in PRESETS:
+        assert f"sizing {p}: l_min (eqs. 2.11-2.13) against the hand derivation" in failed
+
+
 @pytest.mark.parametrize("slip", ["p_t_as_dbw", "horizontal_range", "theta_54_7"])
 def test_sizing_checks_catch_the_seed_s_slips(monkeypatch, slip):
-    # The independent evaluations must fail for each slip the thesis made, even the smallest
+    # The consistency records must fail for each slip the thesis made, even the smallest
     # (R_3 instead of the line of sight: 0.0002 dB; 54.7 deg instead of arccos(1/sqrt 3): 1e-6
     # in l), since their tolerances are float64 rounding.
     from reports.report import sections
@@ -350,7 +388,7 @@ def test_sizing_checks_catch_the_seed_s_slips(monkeypatch, slip):
         monkeypatch.setattr(rs, "leg_from_rcs_m", lambda sigma, freq, *_a, **_k: real_leg(
             sigma, freq, seed_theta, rs.PHI_IDEAL_RAD))
         expect = "l_min (eq. 2.11) gives back sigma_req"
-    failed = [r.name for r in sections.sizing_records() if r.failed]
+    failed = [r.name for r in sections.sizing_records() if r.inconsistent]
     for p in PRESETS:
         assert f"sizing {p}: {expect}" in failed, (slip, failed)
 

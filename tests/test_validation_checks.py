@@ -28,3 +28,23 @@ def test_geometry_suite_passes_and_labels_its_checks():
     result = run_suites("quick")["geometry"]
     assert result.checks and all(c.passed for c in result.checks)
     assert {c.suite for c in result.checks} == {"geometry"}
+
+
+def test_consistency_records_are_counted_apart_from_the_checks():
+    # issue 19 item 4: a second evaluation of the same model is a consistency record; the
+    # headline counts (n_checks, n_passed, n_failed) must not include it, pass or fail
+    from validation.checks import Check, consistency, finding, tally
+
+    recs = [check_close("a", 1.0, 1.0, 0.0), check_close("b", 2.0, 1.0, 0.5),
+            consistency("c", 1.0, 1.0, 1e-12), consistency("d", 1.0, 2.0, 1e-12),
+            finding("e", 1.0, 2.0, note="why")]
+    t = tally(recs)
+    assert (t["n_checks"], t["n_passed"], t["n_failed"], t["n_findings"]) == (2, 1, 1, 1)
+    assert (t["n_consistency"], t["n_consistency_failed"]) == (2, 1)
+    c, d = recs[2], recs[3]
+    assert c.kind == d.kind == "consistency" and c.passed and not d.passed
+    assert not d.failed and d.inconsistent and not c.inconsistent and not c.is_check
+    # the JSON keys are unchanged (kind says which record it is)
+    assert set(d.to_json()) == set(recs[0].to_json()) and d.to_json()["kind"] == "consistency"
+    with pytest.raises(ValueError, match="kind"):
+        Check("x", 1.0, 1.0, 0.0, True, kind="sanity")

@@ -217,3 +217,29 @@ def test_validate_bad_profile_exit_2():
     out = _cli("validate", "--profile", "nope")
     assert out.returncode == 2
     assert "--profile" in out.stderr
+
+
+def test_ruze_estimator_tolerance_covers_the_coherent_estimate():
+    # The tolerance of the Ruze checks (validation.laws.ruze.coherent_estimate_tolerance), put
+    # to a Monte Carlo of its own model: r = μ + ε_I + j ε_Q, Gaussian, the spreads of the
+    # quick point's pilot (s_I 0.0073, s_Q 0.035), n = 24, pilots of 16 from the same law.
+    # With z = 3 on the bias-corrected estimate and 95 % upper bounds on s, a miss needs a
+    # 3-sigma excursion (0.27 %, two-sided) or a low pilot (5 %) and then a ~2.1-sigma one
+    # (3.6 %): at most 0.0027 + 0.05 · 0.036 = 0.45 % of trials; 2000 trials (seeded) expect
+    # <= 9 misses, and 25 (the 1e-5 tail of a binomial of mean 9) fails the test.
+    from validation.laws import ruze
+
+    rng = np.random.default_rng(20261221)
+    mu, s_i, s_q, n, n_pilot = math.sqrt(0.9743), 0.0073, 0.035, 24, 16
+    misses = 0
+    for _ in range(2000):
+        pilot = (rng.normal(0, s_i, n_pilot), rng.normal(0, s_q, n_pilot))
+        tol = ruze.coherent_estimate_tolerance(mu**2, pilot[0].std(ddof=1),
+                                               pilot[1].std(ddof=1), n, n_pilot)
+        r = mu + rng.normal(0, s_i, n) + 1j * rng.normal(0, s_q, n)
+        misses += abs(abs(r.mean()) ** 2 - mu**2) > tol
+    assert misses < 25, misses
+    # the tolerance shrinks as 1/sqrt(n) and grows with the in-phase spread
+    t24 = ruze.coherent_estimate_tolerance(0.97, 0.01, 0.03, 24, 16)
+    assert ruze.coherent_estimate_tolerance(0.97, 0.01, 0.03, 96, 16) < 0.55 * t24
+    assert ruze.coherent_estimate_tolerance(0.97, 0.02, 0.03, 24, 16) > 1.9 * t24

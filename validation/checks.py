@@ -17,6 +17,13 @@ Two kinds of record (``"kind"``):
 * ``"finding"``: a number printed in the thesis (``expected``) shown beside cornercal's checked
   value (``value``) where the two differ for a reason the ``note`` gives. A finding is never a
   pass or a fail: ``passed`` is null and ``tolerance`` is null; it is counted apart.
+* ``"consistency"``: cornercal's value against a second evaluation of the *same* formula by
+  another route (e.g. a link budget summed in dB against the linear product, or a leg put back
+  into the peak RCS), at float64 tolerance. It passes or fails like a check and guards against
+  slips of units or exponents, but its expectation is not independent of the model, so
+  :func:`tally` counts it apart (``n_consistency``, ``n_consistency_failed``) and never in
+  ``n_checks``, ``n_passed`` or ``n_failed``; the page shows it in its own table. The unit tests
+  gate on every consistency record passing (tests/test_sizing.py).
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ from dataclasses import asdict, dataclass, field
 PROFILES = ("quick", "full")
 
 
-KINDS = ("check", "finding")
+KINDS = ("check", "finding", "consistency")
 
 
 @dataclass(frozen=True)
@@ -36,7 +43,8 @@ class Check:
     """One numeric check: |value − expected| <= tolerance (same unit), and why it should hold.
 
     With ``kind="finding"`` (see :func:`finding`) the record is a thesis number beside
-    cornercal's value: ``passed`` and ``tolerance`` are None and it counts neither way.
+    cornercal's value: ``passed`` and ``tolerance`` are None and it counts neither way. With
+    ``kind="consistency"`` (see :func:`consistency`) it passes or fails but is counted apart.
     """
 
     name: str
@@ -56,8 +64,19 @@ class Check:
 
     @property
     def failed(self) -> bool:
-        """True for a check that did not pass (a finding never fails)."""
+        """True for a check that did not pass (a finding or a consistency record never does:
+        see :attr:`inconsistent`)."""
         return self.kind == "check" and not self.passed
+
+    @property
+    def inconsistent(self) -> bool:
+        """True for a consistency record that did not pass."""
+        return self.kind == "consistency" and not self.passed
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"record {self.name!r}: kind must be one of {', '.join(KINDS)}, "
+                             f"got {self.kind!r}")
 
     def to_json(self) -> dict:
         out = asdict(self)
@@ -94,12 +113,24 @@ def finding(name: str, value: float, thesis_value: float, *, note: str, **extra)
                  kind="finding", **extra)
 
 
+def consistency(name: str, value: float, expected: float, tolerance: float, **extra) -> Check:
+    """A consistency record: like :func:`check_close`, but ``expected`` is the same model
+    evaluated by another route, so it is counted apart from the checks (see :func:`tally`)."""
+    c = check_close(name, value, expected, tolerance, **extra)
+    return Check(**{**asdict(c), "kind": "consistency"})
+
+
 def tally(checks) -> dict:
-    """Counts of records: ``n_checks`` (kind check), ``n_passed``, ``n_failed``, ``n_findings``."""
+    """Counts of records: ``n_checks`` (kind check), ``n_passed``, ``n_failed``, ``n_findings``,
+    and apart from them ``n_consistency`` and ``n_consistency_failed`` (kind consistency)."""
+    checks = list(checks)
     real = [c for c in checks if c.kind == "check"]
     n_passed = sum(bool(c.passed) for c in real)
+    same = [c for c in checks if c.kind == "consistency"]
     return {"n_checks": len(real), "n_passed": n_passed, "n_failed": len(real) - n_passed,
-            "n_findings": sum(c.kind == "finding" for c in checks)}
+            "n_findings": sum(c.kind == "finding" for c in checks),
+            "n_consistency": len(same),
+            "n_consistency_failed": sum(not c.passed for c in same)}
 
 
 @dataclass

@@ -380,7 +380,7 @@ def build_report(profile: str, out: Path, only: list[str] | None = None,
                  progress: Progress | None = None) -> dict:
     """Run the profile's sections and suites (or those named in ``only``) and write the report.
 
-    Returns {"profile", "out", "n_checks", "n_passed", "n_failed", "n_findings",
+    Returns {"profile", "out", "n_checks", "n_passed", "n_failed", "n_findings", "n_consistency",
     "checks_json"} (findings count apart: never passed, never failed).
     Raises :class:`InputError` for a bad profile, suite name or output folder, before any work.
     """
@@ -408,6 +408,8 @@ def build_report(profile: str, out: Path, only: list[str] | None = None,
             shutil.rmtree(tmp, ignore_errors=True)
     return {"profile": profile, "out": str(out), "n_checks": summary["n_checks"],
             "n_passed": summary["n_passed"], "n_failed": summary["n_failed"],
-            "n_findings": summary["n_findings"], "checks_json": str(out / "checks.json")}
+            "n_findings": summary["n_findings"],
+            "n_consistency": summary.get("n_consistency", 0),
+            "checks_json": str(out / "checks.json")}
 
 

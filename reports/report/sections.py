@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from validation.checks import PROFILES, Check, check_close, finding
+from validation.checks import PROFILES, Check, check_close, consistency, finding
 
 
 @dataclass
@@ -43,13 +43,18 @@ class Section:
 
 # -- sizing (seed chapter 2, Table 2.4 and appendix A) ---------------------------------------------
 #
-# Checks first: cornercal's sigma_req (eqs. 2.12-2.13) and l_min (eq. 2.11) for every preset,
-# each against an evaluation written here from first principles -- the preset file read with
-# tomllib, the radar equation summed term by term in decibels with scipy.constants (the
-# bandwidth cancelled by hand), the appendix-A distances from the road's dimensions -- without
-# calling reports.sizing. Then the numbers the thesis prints, beside cornercal's: as checks where
-# careful physics confirms them (tolerance from their printed digits), as findings where it does
-# not (the note says why). docs/sizing.md lists them side by side.
+# Checks first: cornercal's l_min for every preset against the value worked out by hand in
+# docs/sizing.md ("l_min by hand"), from the preset's datasheet inputs by another route (lambda
+# cancelled, l = R (3 (4 pi)^2 SNR k T0 F L / (P_t G_t G_r tau))^(1/4)), written here as
+# literals; then the numbers the thesis prints that careful physics confirms (tolerance from
+# their printed digits). Then *consistency* records (validation.checks.consistency, counted
+# apart from the checks): cornercal's sigma_req and l_min against the same eqs. 2.11-2.13
+# re-evaluated here -- the preset file read with tomllib, the radar equation summed term by term
+# in decibels with scipy.constants (the bandwidth cancelled by hand), the appendix-A distances
+# from the road's dimensions -- without calling reports.sizing, at float64 tolerance: they catch
+# a slipped unit or exponent, but their expectation is the same model, so they are no check.
+# Last, the numbers the thesis prints where careful physics disagrees, as findings (the note says
+# why). docs/sizing.md lists them side by side.
 
 #: float64 budget of a dB sum of ~15 terms up to 230 dB each (2.2e-16 relative: < 1e-12 dB);
 #: 1e-10 dB leaves 100x headroom and is 10^6 below the smallest physical effect discussed
@@ -154,6 +159,31 @@ def _window_min_rcs_dbsm(leg_m: float, freq_hz: float, road: dict, n: int = 201)
     return float(10 * np.log10(sigma.min()))
 
 
+#: l_min (m) of each preset worked by hand in docs/sizing.md, section "l_min by hand", from the
+#: preset's inputs (4 significant digits; not computed by any code of cornercal).
+LMIN_BY_HAND_M = {"itu-lrr": 0.2499, "ars30x": 0.4726, "itu-srr": 0.8370}
+#: relative tolerance of those literals: rounding to 4 significant digits is at most 0.5 unit of
+#: the 4th digit, 2.0e-4 relative at 0.2499 m; 1e-3 leaves 5x headroom and still fails any
+#: slip of the link budget of 0.02 dB in sigma or more (l goes as sigma^(1/4): 1e-3 in l is
+#: 0.017 dB), e.g. the seed's P_t in dBW (x 5.62 in l).
+LMIN_REL_TOL = 1e-3
+
+
+def _lmin_check(name: str) -> Check:
+    """cornercal's l_min for preset ``name`` against the hand derivation of docs/sizing.md."""
+    from reports.sizing.size import compute_size
+    from validation.radar.config import load
+
+    expected = LMIN_BY_HAND_M[name]
+    return check_close(
+        f"sizing {name}: l_min (eqs. 2.11-2.13) against the hand derivation",
+        compute_size(load(name))["leg_min_m"], expected, LMIN_REL_TOL * expected, unit="m",
+        source=f"docs/sizing.md, 'l_min by hand', preset {name}: l = R (3 (4 pi)^2 SNR k T0 F L "
+        "/ (P_t G_t G_r tau))^(1/4) with every input and intermediate written out, "
+        f"{expected:.4f} m",
+        note="1e-3 relative: the hand value is rounded to 4 significant digits (<= 2e-4)")
+
+
 def _preset_checks(name: str) -> list[Check]:
     from reports.sizing.size import compute_size
     from validation.radar.config import load
@@ -165,16 +195,16 @@ def _preset_checks(name: str) -> list[Check]:
     where = f"preset {name} (SNR {r['snr_req_db']:g} dB, tau {r['pulse_us']:g} us)"
     leg, leg_window = out["leg_min_m"], out["derived"]["leg_min_over_window_m"]
     return [
-        check_close(
+        consistency(
             f"sizing {name}: sigma_req (eq. 2.13)", out["sigma_req_dbsm"], expected, DB_TOL,
             unit="dBsm", source=f"{where}: eq. 2.13 as a dB link budget from the preset file, "
             "scipy.constants k and c, range from the road's dimensions", note=FLOAT_NOTE),
-        check_close(
+        consistency(
             f"sizing {name}: l_min (eq. 2.11) gives back sigma_req",
             _peak_rcs_dbsm(leg, r["freq_hz"]), expected, DB_TOL, unit="dBsm",
             source=f"{where}: cornercal's l_min = {leg:.4f} m put into 4 pi l^4 / (3 lambda^2) "
             "against the independent sigma_req", note=FLOAT_NOTE),
-        check_close(
+        consistency(
             f"sizing {name}: the window leg holds sigma_req over the whole incidence window",
             _window_min_rcs_dbsm(leg_window, r["freq_hz"], _road(doc)), expected, DB_TOL,
             unit="dBsm", source=f"{where}: smallest eq.-2.10 RCS of cornercal's "
@@ -192,14 +222,14 @@ def _grid_check() -> Check:
     worst = max(abs(t.leg_m(snr, tau) / _leg_from_dbsm(
         _sigma_req_dbsm(doc, snr_db=snr, pulse_s=tau * 1e-6), doc["radar"]["freq_hz"]) - 1.0)
         for snr, tau in t.THESIS_TABLE_2_4)
-    return check_close(
+    return consistency(
         "sizing Table 2.4: the 13 cells of cornercal, largest relative deviation", worst, 0.0,
         REL_TOL, source="eq. 2.13 as a dB link budget (itu-lrr inputs, each cell's SNR and tau) "
         "then eq. 2.11 at the exact boresight, written out in the check", note=FLOAT_NOTE)
 
 
-def _ars_records() -> tuple[list[Check], list[Check]]:
-    """The ARS 30X derivation (eqs. 2.14-2.23): checks and findings."""
+def _ars_records() -> tuple[list[Check], list[Check], list[Check]]:
+    """The ARS 30X derivation (eqs. 2.14-2.23): checks, consistency records and findings."""
     import math
 
     from scipy.constants import c
@@ -219,19 +249,21 @@ def _ars_records() -> tuple[list[Check], list[Check]]:
     fp_sigma, fp_leg = t.first_principles_ars_leg_m()
     fp_expected = _leg_from_dbsm(_sigma_req_dbsm(doc, snr_db=10 * math.log10(snr0),
                                                  pulse_s=cpi_s), freq)
-    checks = [
-        check_close("sizing ARS 30X: SNR0 (eq. 2.15)", d.snr0, snr0, REL_TOL * snr0,
+    same = [
+        consistency("sizing ARS 30X: SNR0 (eq. 2.15)", d.snr0, snr0, REL_TOL * snr0,
                     source=f"{src}: 0.5 (dR / dR_acc)^2 (c and B cancel); the thesis prints 32",
                     note=FLOAT_NOTE),
-        check_close("sizing ARS 30X: N_pulses before rounding (eq. 2.21)", d.n_pulses_exact,
+        consistency("sizing ARS 30X: N_pulses before rounding (eq. 2.21)", d.n_pulses_exact,
                     n_exact, REL_TOL * n_exact,
                     source=f"{src}: CPI PRF = v_max / dv = 176.5 / 2.76 (lambda cancels)",
                     note=FLOAT_NOTE),
-        check_close("sizing ARS 30X: l_min with SNR0 required after coherent integration",
+        consistency("sizing ARS 30X: l_min with SNR0 required after coherent integration",
                     fp_leg, fp_expected, REL_TOL * fp_expected, unit="m",
                     source=f"{src}: eq. 2.13 as a dB link budget for one coherent interval "
                     "tau = CPI = lambda / (2 dv) at SNR0, then eq. 2.11 (cornercal: SNR0/N per "
                     "chirp of CPI/N, which is the same)", note=FLOAT_NOTE),
+    ]
+    checks = [
         check_close("sizing ARS 30X: B_CONT (eq. 2.14) against the printed 75 MHz",
                     d.bandwidth_hz / 1e6, 75.0, 1.0, unit="MHz",
                     source="seed eq. 2.14, printed 75 MHz (c = 3e8); cornercal c / (2 dR)",
@@ -267,7 +299,7 @@ def _ars_records() -> tuple[list[Check], list[Check]]:
                     "and SNR0 / N per chirp (-36.1 dB against its N SNR0, eq. 2.22); "
                     "net -6.1 dB in sigma, x0.705 in l")),
     ]
-    return checks, findings
+    return checks, same, findings
 
 
 def _appendix_records() -> tuple[list[Check], list[Check]]:
@@ -375,14 +407,16 @@ def _table_2_4_findings() -> list[Check]:
 
 
 def sizing_records() -> list[Check]:
-    """The sizing section's checks (cornercal against independent evaluations) then findings."""
+    """The sizing section's checks (cornercal against independent values), then its
+    consistency records (the same model by another route, counted apart), then findings."""
     from validation.radar.config import PRESETS
 
-    checks = [c for name in PRESETS for c in _preset_checks(name)]
-    checks.append(_grid_check())
-    ars_checks, ars_findings = _ars_records()
+    checks = [_lmin_check(name) for name in PRESETS]
+    same = [c for name in PRESETS for c in _preset_checks(name)]
+    same.append(_grid_check())
+    ars_checks, ars_same, ars_findings = _ars_records()
     appendix_checks, appendix_findings = _appendix_records()
-    return (checks + ars_checks + appendix_checks
+    return (checks + ars_checks + appendix_checks + same + ars_same
             + _table_2_4_findings() + ars_findings + appendix_findings)
 
 

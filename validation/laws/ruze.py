@@ -46,3 +46,26 @@ def ruze_rq_for_loss(loss_ratio: float, freq_hz: float) -> float:
     """Rq (m) whose boresight coherent loss is ``loss_ratio`` (inverse of :func:`ruze_loss`)."""
     lam = C0_M_PER_S / float(freq_hz)
     return lam / (4.0 * math.pi) * math.sqrt(-math.log(loss_ratio))
+
+
+def coherent_estimate_tolerance(law: float, s_inphase: float, s_quad: float, n: int,
+                                n_pilot: int, z: float = 3.0, level: float = 0.95) -> float:
+    """Tolerance on the estimator |⟨S⟩_n|²/|S₀|² of the coherent loss, fixed before the run from
+    the per-realization spread of a *pilot* sample (another seed).
+
+    With r = S/S₀ = μ + ε_I + j ε_Q (ε along and across the mean direction; |μ|² = ``law``),
+    the mean of n realizations gives |mean|² = (|μ| + ε̄_I)² + ε̄_Q², so
+    E |mean|² = |μ|² + (s_I² + s_Q²)/n (the incoherent part of one realization over n: a bias)
+    and its standard deviation is 2|μ| s_I/√n to first order. The pilot's sample standard
+    deviations (n_pilot realizations) are raised to their one-sided ``level`` upper confidence
+    bounds s √((n_pilot − 1)/χ²_{1−level}(n_pilot − 1)) so that the tolerance does not rest on a
+    lucky pilot. Returns z · 2|μ| s_I⁺/√n + (s_I⁺² + s_Q⁺²)/n.
+    """
+    from scipy.stats import chi2
+
+    dof = n_pilot - 1
+    if dof < 1 or n < 1:
+        raise ValueError("need n >= 1 and n_pilot >= 2")
+    up = math.sqrt(dof / chi2.ppf(1.0 - level, dof))
+    si, sq = s_inphase * up, s_quad * up
+    return z * 2.0 * math.sqrt(law) * si / math.sqrt(n) + (si**2 + sq**2) / n

@@ -13,12 +13,17 @@ computed without it.
   first-order change of the effective area that a phase screen cannot hold. The check therefore
   compares the even part ½ (L(+w) + L(−w)) of the solver with the model, and the odd part is
   shown beside it (docs/defects.md).
+- **Bow, both signs, up to 0.8 mm**: the solver's triple-bounce loss against
+  :mod:`validation.laws.bowed_po`, GO rays on the analytic bowed surfaces and PO of the third
+  hit (no solver or mesher code), odd part included.
 - **Roughness**: the coherent loss |⟨S⟩|²/|S₀|² over seeded rough reflectors against Ruze's law
   exp(−(4π Rq/λ)²) (:mod:`validation.laws.ruze`), LC ≫ λ.
 
 Tolerances: the ray-grid noise of a solver σ is ±0.3 % at 10 rays/λ (docs/validation.md §1), so a
-loss (a ratio of two σ) or a mean of two losses is good to ±0.6 %; the Ruze check adds three
-standard errors of the sample's complex mean (stated before the run, computed from the sample).
+loss (a ratio of two σ) or a mean of two losses is good to ±0.6 %; the bow against GO/PO allows
+1.5 % of L (:data:`BOW_PO_REL_TOL`); the Ruze check adds the estimator's bias and three of its
+standard deviations, from a pilot sample of another seed (:data:`RUZE_PILOT`), fixed before the
+run.
 """
 
 from __future__ import annotations
@@ -165,8 +170,94 @@ def bow_checks(fractions, checked_up_to: float, flatness_fraction: float | None
     return checks, ds
 
 
+#: Relative tolerance of the solver's bow loss against :mod:`validation.laws.bowed_po`, fixed
+#: from the two methods' precision: the solver's ray-grid noise, ±0.3 % of each σ at 10 rays/λ,
+#: ±0.6 % on a ratio (docs/validation.md §1); its mesh, piecewise-flat facets at l/32 whose
+#: loss moves by 0.3 % at H = ±0.6 mm from 32 to 64 subdivisions (a convergence study of the
+#: solver alone, docs/validation.md §6): twice that, ±0.6 %; the reference's scalar PO (slopes²
+#: ≤ 1e-3) and its grid (the perfect aperture to 1e-4 at λ/10): ±0.3 %. Sum 1.5 % of L. Three
+#: times the reference's own offset-grid difference is added at run time.
+BOW_PO_REL_TOL = 0.015
+SRC_BOW_PO = ("validation.laws.bowed_po: GO rays on the analytic pillow surfaces 27 H b₀b₁b₂ "
+              "(exact normals, Newton intersections), PO of the third hit summed on a λ/10 "
+              "launch grid (numpy only, no solver or mesher code)")
+
+
+def bow_po_checks(sagittas_m) -> tuple[list, xr.Dataset]:
+    """Bow H (m, both signs) on the three plates: the solver's triple-bounce loss against the
+    independent GO/PO computation on the analytic bowed surfaces (odd part included), with the
+    aperture-phase model and the GO-amplitude variant shown beside them."""
+    import trimesh
+
+    from geometry.defects import Defects
+    from geometry.fast_mesh import trihedral_mesh
+    from geometry.targets import Trihedral
+    from validation.laws import bowed_po
+
+    t = Trihedral()
+    th, ph = _boresight()
+    s0 = abs(_solve_many([trihedral_mesh()])[0]) ** 2
+    ref = bowed_po.bow_losses([(h,) * 3 for h in sagittas_m], t.legs_m[0], FREQ_HZ, th, ph)
+    checks, rows = [], []
+    for h, (l1, l2) in zip(sagittas_m, ref, strict=True):
+        d = Defects(bow_m=(abs(h),) * 3)
+        vp, vm, f = _mirror(t, d)
+        v = vp if h > 0 else vm
+        solver = abs(_solve_many([trimesh.Trimesh(v, f, process=False)])[0]) ** 2 / s0
+        grid = abs(l1 - l2)
+        tol = BOW_PO_REL_TOL * l1 + 3.0 * grid
+        model = float(aperture.defect_loss(t, d, FREQ_HZ, th, ph)[0])
+        rows.append((h, solver, l1, l2, model))
+        side = "inward" if h > 0 else "outward"
+        checks.append(check_close(
+            f"bow H = {h * 1e3:+.2f} mm ({side}) on all plates, l = 0.1 m, 77 GHz boresight: "
+            "solver triple-bounce loss vs GO/PO on the analytic bowed surfaces", solver, l1, tol,
+            unit="1", source=SRC_BOW_PO,
+            note=f"1.5 % of L (solver ray grid ±0.6 %, its l/32 facets ±0.6 %, scalar PO and "
+                 f"grid of the reference ±0.3 %) + 3 × the reference's offset-grid difference "
+                 f"({grid:.1e}); order 3 on both sides: orders 1-2 have no specular path at "
+                 "boresight and the reference follows the triple bounce only"))
+    arr = np.array(rows)
+    db = lambda x: 10 * np.log10(x)  # noqa: E731
+    ds = xr.Dataset({
+        "L_solver_db": ("bow", db(arr[:, 1]), {"units": "dB", "label": "solver, triple bounce"}),
+        "L_go_po_db": ("bow", db(arr[:, 2]), {"units": "dB", "role": "reference",
+                                              "label": "GO/PO on the analytic surfaces"}),
+        "L_go_po_offset_grid_db": ("bow", db(arr[:, 3]), {
+            "units": "dB", "label": "GO/PO, grid offset by half a pitch"}),
+        "L_aperture_phase_db": ("bow", db(arr[:, 4]), {
+            "units": "dB", "label": "aperture-phase model (even in H)"}),
+    }, coords={"bow": ("bow", arr[:, 0], {"units": "m",
+                                          "long_name": "bow sagitta H (> 0 inward)"})})
+    ds.attrs.update(figure_kind="line", figure_x="bow",
+                    figure_vars="L_solver_db,L_go_po_db,L_aperture_phase_db",
+                    figure_ylabel="boresight loss [dB]",
+                    caption="Pillow bow of all three plates, l = 0.1 m, 77 GHz boresight, triple "
+                            "bounce: solver vs GO/PO on the analytic bowed surfaces (both signs: "
+                            "the odd part is the walk-off of steered rays) and the aperture-phase "
+                            "model, which is even in H and misses the walk-off")
+    return checks, ds
+
+
+#: Pilot sample of the Ruze checks (seed 12; the checks draw seed 11): per (Rq, LC) in m, the
+#: number of realizations and the sample standard deviations of r = S/S₀ along (s_I) and across
+#: (s_Q) the direction of its mean, measured once by the solver and recorded here and in
+#: docs/validation.md §6; they fix each check's tolerance before its own run
+#: (validation.laws.ruze.coherent_estimate_tolerance).
+RUZE_PILOT_SEED = 12
+RUZE_PILOT = {
+    (50e-6, 10e-3): (16, 0.00726, 0.03455),
+    (20e-6, 10e-3): (16, 0.00262, 0.01377),
+    (20e-6, 20e-3): (16, 0.00232, 0.04658),
+    (50e-6, 20e-3): (16, 0.00907, 0.11552),
+    (100e-6, 20e-3): (16, 0.03141, 0.22330),
+}
+
+
 def ruze_checks(points, realizations: int, seed: int = 11) -> tuple[list, xr.Dataset]:
-    """(Rq, LC) points: coherent and mean loss over seeded rough reflectors vs Ruze."""
+    """(Rq, LC, checked) points: coherent and mean loss over seeded rough reflectors vs Ruze;
+    a checked point's tolerance comes from :data:`RUZE_PILOT` (another seed), not from the
+    sample it judges."""
     from geometry.defects import Defects, defect_mesh
     from geometry.fast_mesh import trihedral_mesh
     from geometry.targets import Trihedral
@@ -175,25 +266,31 @@ def ruze_checks(points, realizations: int, seed: int = 11) -> tuple[list, xr.Dat
     s0 = _solve_many([trihedral_mesh()])[0]
     checks, rows = [], []
     for rq, lc, checked in points:
+        law = float(ruze.ruze_loss(rq, FREQ_HZ))
+        tol = None
+        if checked:  # fixed before the sample is drawn
+            n_pilot, s_i, s_q = RUZE_PILOT[(rq, lc)]
+            tol = ruze.coherent_estimate_tolerance(law, s_i, s_q, realizations, n_pilot)
         ratio = _solve_many([defect_mesh(t, Defects(roughness_rq_m=rq, corr_m=lc, seed=seed,
                                                      realization=i))
                              for i in range(realizations)]) / s0
         mean = ratio.mean()
         coh = abs(mean) ** 2
-        # standard error of |mean|²: the in-phase scatter of the sample about its mean
+        # the sample's own standard error of |mean|² (shown, not used by the check)
         inphase = np.real((ratio - mean) * np.conj(mean) / abs(mean))
         se = 2.0 * abs(mean) * float(inphase.std(ddof=1)) / math.sqrt(realizations)
-        law = float(ruze.ruze_loss(rq, FREQ_HZ))
         mean_l = float(np.mean(abs(ratio) ** 2))
         rows.append((rq, lc, coh, mean_l, law, se))
         if checked:
             checks.append(check_close(
                 f"roughness Rq = {rq * 1e6:g} µm, LC = {lc * 1e3:g} mm = {lc / LAM_M:.1f} λ, "
                 f"l = 0.1 m, 77 GHz boresight: coherent loss |⟨S⟩|²/|S₀|² over {realizations} "
-                "seeded plates vs Ruze", coh, law, 3.0 * se + GRID_NOISE_L, unit="1",
+                f"seeded plates (seed {seed}) vs Ruze", coh, law, tol + GRID_NOISE_L, unit="1",
                 source=SRC_RUZE,
-                note=f"3 standard errors of the sample's complex mean ({se:.4f}) + ±0.6 % "
-                     "ray-grid noise"))
+                note=f"fixed before the run from a pilot of {n_pilot} realizations (seed "
+                     f"{RUZE_PILOT_SEED}: s_I = {s_i:.4f}, s_Q = {s_q:.4f}, raised to their 95 % "
+                     f"upper bounds): 3 × 2|μ| s_I/√n + (s_I² + s_Q²)/n = {tol:.4f}, + ±0.6 % "
+                     "ray-grid noise (docs/validation.md §6)"))
     ds = xr.Dataset({
         "L_coherent": ("point", [r[2] for r in rows],
                        {"units": "1", "label": "solver, coherent loss |⟨S⟩|²/|S₀|²"}),
@@ -303,7 +400,10 @@ def run(profile: str) -> SuiteResult:
         c, ds = bow_checks([1 / 40, 1 / 20], 1 / 20, 1 / 20)
         checks += c
         datasets["defects_bow"] = ds
-        c, ds = ruze_checks([(50e-6, 10e-3, True)], 12)
+        c, ds = bow_po_checks([0.3e-3, 0.6e-3, -0.6e-3])
+        checks += c
+        datasets["defects_bow_go_po"] = ds
+        c, ds = ruze_checks([(50e-6, 10e-3, True)], 24)
         checks += c
         datasets["defects_ruze"] = ds
     else:
@@ -313,6 +413,10 @@ def run(profile: str) -> SuiteResult:
         c, ds = bow_checks([1 / 100, 1 / 40, 1 / 20, 1 / 10, 1 / 5, 1 / 3], 1 / 20, 1 / 20)
         checks += c
         datasets["defects_bow"] = ds
+        c, ds = bow_po_checks([h * 1e-3 for h in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8,
+                                                  -0.1, -0.2, -0.3, -0.45, -0.6, -0.8)])
+        checks += c
+        datasets["defects_bow_go_po"] = ds
         pts = [(rq, lc, lc >= 2.5 * LAM_M and math.sqrt(2) * rq / lc <= 0.01)
                for rq in (20e-6, 50e-6, 100e-6) for lc in (2e-3, 5e-3, 10e-3, 20e-3)]
         c, ds = ruze_checks(pts, 32)
