@@ -1,0 +1,476 @@
+"""Exact polygon-beam tracing with closed-form PO: a second engine for flat-plate targets.
+
+For a target made of a few flat plates, shooting rays approximates something that has an exact
+answer: the illuminated part of each plate is a polygon, so is the part of it whose reflection
+reaches the next plate, and so on (Keen's exact trihedral aperture, IEE Proc. H 130(1), 1983;
+polygonal beam tracing in general). This engine follows those polygons and radiates the PO
+current of each bounce's footprint in closed form (:mod:`rcs_solver.beams_po`, Gordon's formula).
+It needs no ray grid, so it has no ray-density error, and no GPU.
+
+Physics: the same as the ray engine's per-hit PO (:mod:`rcs_solver.tracer`,
+:mod:`rcs_solver.radiation`), evaluated over whole footprints instead of ray tubes:
+
+* The incident wave of radar direction r̂ travels along d̂₀ = −r̂ with phase e^{−jk s},
+  s(x) = d̂₀·x (phase reference at the reflector-frame origin, e^{+jωt}), field ê₀ = θ̂ (transmit
+  V) or φ̂ (transmit H).
+* A *beam* is a convex polygon on a plate (a planar part, :mod:`rcs_solver.beams_faces`) lit by
+  one plane wave: direction d̂, path s(x) = d̂·x + c, fields ê_V, ê_H (real 3-vectors). At a PEC
+  plate n̂·x = h it reflects as the ray does: d̂' = d̂ − 2(n̂·d̂)n̂, ê' = −ê + 2(n̂·ê)n̂, and the
+  path constant becomes c' = c + 2(n̂·d̂)h (the two plane waves agree on the plate).
+* Order 1: each plate not edge-on to d̂₀, minus the shadows that the other plates in front of it
+  (toward the radar) cast along d̂₀. Order m + 1: each beam of order m projected along d̂' onto
+  every other plate, kept where that plate lies ahead of the beam's plate, minus the shadows of
+  the plates in between (all in the target plate's coordinates, where every condition is a
+  half-plane: the plates' edges mapped along d̂', and the depths along d̂', which are linear).
+* A footprint radiates toward the radar where the radar sees it: its lit side (the side the beam
+  arrives on) faces r̂ and no plate lies in between (the ray engine's shadow ray, as polygons).
+  At order 1 that holds by construction. Its amplitude is
+  S_pq += −jk/√(4π) · P_pq · e^{−jkc} · ∫ e^{jk(r̂−d̂)·x} dA (:mod:`rcs_solver.beams_po`),
+  summed into the order buckets 1, 2, 3, 4+ like :func:`rcs_solver.api.solve`.
+
+Exact for flat plates up to float64 rounding: polygons are clipped exactly
+(:mod:`rcs_solver.beams_clip`); the only tolerances are pieces below 1e-12 of the target's
+size² (dropped), plates coplanar to 1e-9 of its size (one plane) and depth/shadow lines
+narrowed by 1e-13 of it (:data:`LINE_REL_TOL`). The triple bounce of a trihedral with leg,
+dihedral and pose errors matches the exact aperture PO of :mod:`validation.laws.aperture` to
+~1e-12. Every polygon operation is vectorised over all directions (numpy): one batch of pieces
+per plate and bounce order, blocks of directions on threads.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from geometry.errors import InputError
+from rcs_solver.api import (
+    C0_M_PER_S,
+    DEFAULT_MAX_BOUNCES,
+    DEFAULT_RAYS_PER_WAVELENGTH,
+    Solution,
+    check_request_memory,
+    validate_angles,
+    validate_frequencies,
+    validate_settings,
+)
+from rcs_solver.beams_clip import clip, pad, signed_area, subtract
+from rcs_solver.beams_faces import PlanarParts, check_part_count, planar_parts
+from rcs_solver.beams_po import polarization_factors, polygon_phase_integral
+from rcs_solver.grid import radar_basis
+from rcs_solver.radiation import N_BUCKETS, order_bucket
+from rcs_solver.scene import check_mesh
+from rcs_solver.variant import usable_cpu_count
+
+#: Most convex planar parts a target may have for the beam engine (each pair of parts is one
+#: projection per bounce; a free-form mesh has one part per triangle and belongs to the rays).
+MAX_PARTS = 64
+#: |n̂·d̂| below which a plate is edge-on to a beam: it neither catches nor shadows it (its
+#: cross-section is below 1e-9 of its size).
+EDGE_ON_COS = 1e-9
+#: Plane tolerance (relative to the target size): parts whose planes are parallel to 1e-12 in
+#: angle and within DEPTH_REL_TOL × size of each other lie in one plane, so light never goes
+#: from one to the other and neither shadows the other (the other depth tests are exact up to
+#: LINE_REL_TOL: plates that touch along an edge lose no measurable sliver along it).
+DEPTH_REL_TOL = 1e-9
+PARALLEL_TOL = 1e-12
+#: Each depth and shadow half-plane is narrowed by this × size (1.4e-14 m at l = 0.1 m): a
+#: vertex on an edge shared by two plates, whose depth is 0 up to ~1e-17 m of rounding, then
+#: falls cleanly on one side instead of by chance on either (which leaves near-duplicate
+#: vertices and needless cuts: 1.7× the time on the 8281-direction pattern). It moves ~1e-13
+#: of a plate's area (7e-13 of the boresight σ₃, measured).
+LINE_REL_TOL = 1e-13
+#: Pieces of area at most this × size² are dropped: rounding slivers, and the slivers of width
+#: LINE_REL_TOL × size (area ≤ 1e-13 size²) that the narrowed lines leave along shared edges.
+AREA_REL_TOL = 1e-12
+#: Directions traced together (bounds the memory of the piece arrays).
+DIRECTION_BLOCK = 1 << 14
+#: The campaign workers' thread count (validation.montecarlo.engine.THREADS_ENV): when set, the
+#: default number of threads here too (a single-threaded worker traces on one thread).
+THREADS_ENV = "CORNERCAL_DRJIT_THREADS"
+#: Fewest directions worth a thread of their own (numpy releases the GIL inside its array
+#: loops, so blocks of directions traced on two threads overlap most of their work).
+MIN_DIRECTIONS_PER_THREAD = 1024
+
+
+@dataclass
+class _Beams:
+    """Pieces of beams on one plate part: direction index, polygon (plate coordinates), and
+    the plane wave lighting each (direction d̂, path constant c, fields ê_V, ê_H)."""
+
+    dirs: np.ndarray   # (M,) int
+    verts: np.ndarray  # (M, K, 2) m
+    d: np.ndarray      # (M, 3)
+    c: np.ndarray      # (M,) m
+    e: np.ndarray      # (M, 2, 3)
+
+    def take(self, rows: np.ndarray, verts: np.ndarray | None = None) -> _Beams:
+        return _Beams(self.dirs[rows], self.verts[rows] if verts is None else verts,
+                      self.d[rows], self.c[rows], self.e[rows])
+
+    @property
+    def count(self) -> int:
+        return len(self.dirs)
+
+    @staticmethod
+    def join(parts: list[_Beams]) -> _Beams | None:
+        parts = [p for p in parts if p.count]
+        if not parts:
+            return None
+        k = max(p.verts.shape[1] for p in parts)
+        return _Beams(np.concatenate([p.dirs for p in parts]),
+                      np.concatenate([pad(p.verts, k) for p in parts]),
+                      np.concatenate([p.d for p in parts]), np.concatenate([p.c for p in parts]),
+                      np.concatenate([p.e for p in parts]))
+
+
+def same_plane(parts: PlanarParts) -> np.ndarray:
+    """(P, P) bool: the two parts lie in one plane (same face, or coplanar to the tolerances
+    :data:`PARALLEL_TOL`, :data:`DEPTH_REL_TOL`)."""
+    cos = parts.normal @ parts.normal.T
+    sign = np.where(cos < 0, -1.0, 1.0)
+    parallel = np.abs(cos) > 1.0 - PARALLEL_TOL
+    close = np.abs(parts.offset_m[:, None] - sign * parts.offset_m[None, :]) \
+        <= DEPTH_REL_TOL * parts.size_m
+    return (parts.face[:, None] == parts.face[None, :]) | (parallel & close)
+
+
+class _Tracer:
+    """Beam tracing of one block of directions over the planar parts of a target."""
+
+    def __init__(self, parts: PlanarParts, r_hat, theta_hat, phi_hat, k):
+        self.p = parts
+        self.r_hat = r_hat
+        self.receive = np.stack([theta_hat, phi_hat], axis=1)  # (N, 2, 3)
+        self.k = k
+        self.same_plane = same_plane(parts)
+        # signed distances of every part's vertices to every part's plane: [a, b] the lowest
+        # and highest of part b's over the plane of a (prunes pairs that cannot interact)
+        lo = np.zeros((parts.n_parts, parts.n_parts))
+        hi = np.zeros((parts.n_parts, parts.n_parts))
+        for b, poly in enumerate(parts.polygons):
+            pts = parts.origin_m[b] + poly @ parts.basis[b].T
+            dist = pts @ parts.normal.T - parts.offset_m[None, :]      # (K_b, P)
+            lo[:, b], hi[:, b] = dist.min(axis=0), dist.max(axis=0)
+        self.side_lo, self.side_hi = lo, hi
+        self.side_tol = DEPTH_REL_TOL * parts.size_m
+        self.line_tol = LINE_REL_TOL * parts.size_m
+        self.area_tol = AREA_REL_TOL * parts.size_m ** 2
+        self.pieces = 0
+        #: per plate: directions from which the radar sees the whole plate (order 1 untouched)
+        self.seen_whole: dict[int, np.ndarray] = {}
+
+    def _on_side(self, plane: int, part: int, side: np.ndarray) -> np.ndarray:
+        """Rows where part ``part`` reaches into the open half-space of ``plane``'s plane on
+        ``side`` (±1 per row): only there can it shadow, or be reached by, a beam on that
+        side."""
+        return np.where(side > 0, self.side_hi[plane, part] > self.side_tol,
+                        self.side_lo[plane, part] < -self.side_tol)
+
+    # -- geometry of projections ------------------------------------------------------------
+
+    def _map(self, src: int, dst: int, d: np.ndarray):
+        """y_dst = A y_src + b: plate ``src``'s plane projected along d̂ (M, 3) onto ``dst``'s;
+        (A (M, 2, 2), b (M, 2)), with n̂_dst·d̂ (M,)."""
+        p = self.p
+        e_dst, e_src, n_dst = p.basis[dst], p.basis[src], p.normal[dst]
+        nd = d @ n_dst
+        ed = d @ e_dst                                   # (M, 2): E_dstᵀ d̂
+        ne = n_dst @ e_src                               # (2,): n̂_dstᵀ E_src
+        a = (e_dst.T @ e_src)[None] - ed[:, :, None] * ne[None, None, :] / nd[:, None, None]
+        b = (e_dst.T @ (p.origin_m[src] - p.origin_m[dst]))[None] \
+            + ed * ((p.offset_m[dst] - n_dst @ p.origin_m[src]) / nd)[:, None]
+        return a, b, nd
+
+    def _depth(self, on: int, plane: int, d: np.ndarray):
+        """u(y) = a·y + c: distance back along −d̂ from the point y of plate ``on`` to the plane
+        of ``plane`` (M rows; valid where |n̂_plane·d̂| > 0)."""
+        p = self.p
+        n = p.normal[plane]
+        nd = d @ n
+        safe = np.where(np.abs(nd) > EDGE_ON_COS, nd, 1.0)
+        a = (p.basis[on].T @ n)[None, :] / safe[:, None]
+        c = (n @ p.origin_m[on] - p.offset_m[plane]) / safe
+        return a, c
+
+    def _shadow(self, on: int, occ: int, d: np.ndarray, source: int | None):
+        """Half-planes (in plate ``on``'s coordinates) of the points whose line back along −d̂
+        crosses plate ``occ`` before reaching the source: the radar (``source`` None) or the
+        plane of plate ``source``. Rows where ``occ`` is edge-on get an empty region."""
+        tol = self.line_tol
+        a_u, c_u = self._depth(on, occ, d)
+        planes = [(a_u, c_u - tol)]                      # occ lies behind the point (u > 0)
+        if source is not None:
+            a_s, c_s = self._depth(on, source, d)
+            planes.append((a_s - a_u, c_s - c_u - tol))  # ... and before the source plane
+        a_m, b_m, nd = self._map(on, occ, np.where(
+            (np.abs(d @ self.p.normal[occ]) > EDGE_ON_COS)[:, None], d, self.p.normal[occ]))
+        for alpha, gamma in zip(self.p.edge_alpha[occ], self.p.edge_gamma[occ], strict=True):
+            planes.append((alpha[0] * a_m[:, 0, :] + alpha[1] * a_m[:, 1, :],
+                           b_m @ alpha + gamma - tol))
+        edge_on = np.abs(d @ self.p.normal[occ]) <= EDGE_ON_COS
+        if edge_on.any():
+            a0, c0 = planes[0]
+            planes[0] = (np.where(edge_on[:, None], 0.0, a0), np.where(edge_on, -1.0, c0))
+        return planes
+
+    def _unshadowed(self, beams: _Beams, on: int, d: np.ndarray, source: int | None
+                    ) -> tuple[_Beams, np.ndarray]:
+        """``beams`` on plate ``on`` minus the shadows along d̂ of every plate of another face
+        (and not of ``source``'s face); with a flag per piece: no shadow touched its beam."""
+        p = self.p
+        skip = self.same_plane[on] | (False if source is None else self.same_plane[source])
+        intact = np.ones(beams.count, dtype=bool)
+        for occ in range(p.n_parts):
+            if beams.count == 0:
+                break
+            if skip[occ]:
+                continue
+            # the beam arrives on `on` from the side -sign(n̂·d̂): a shadow comes from there
+            near = self._on_side(on, occ, -np.sign(d @ p.normal[on]))
+            if not near.any():
+                continue
+            if near.all():
+                verts, parent, whole = subtract(beams.verts, self._shadow(on, occ, d, source),
+                                                self.area_tol)
+                beams = beams.take(parent, verts)
+                d = d[parent]
+                intact = intact[parent] & whole
+                continue
+            rows = np.flatnonzero(near)
+            rest = np.flatnonzero(~near)
+            verts, parent, whole = subtract(beams.verts[rows],
+                                            self._shadow(on, occ, d[rows], source),
+                                            self.area_tol)
+            parent = rows[parent]
+            beams = _Beams.join([beams.take(rest), beams.take(parent, verts)]) or \
+                beams.take(rest)
+            d = np.concatenate([d[rest], d[parent]])
+            intact = np.concatenate([intact[rest], intact[parent] & whole])
+        return beams, intact
+
+    # -- tracing ------------------------------------------------------------------------------
+
+    def first_bounce(self, q: int) -> _Beams:
+        """Order 1 on plate ``q``: the plate as the radar sees it."""
+        d0 = -self.r_hat
+        lit = np.flatnonzero(np.abs(d0 @ self.p.normal[q]) > EDGE_ON_COS)
+        poly = self.p.polygons[q]
+        beams = _Beams(lit, np.broadcast_to(poly, (len(lit),) + poly.shape).copy(), d0[lit],
+                       np.zeros(len(lit)), self.receive[lit].copy())
+        beams, intact = self._unshadowed(beams, q, beams.d, None)
+        seen = np.zeros(len(self.r_hat), dtype=bool)
+        seen[beams.dirs[intact]] = True
+        self.seen_whole[q] = seen
+        return beams
+
+    def next_bounce(self, beams: _Beams, p_src: int, q: int) -> _Beams | None:
+        """The beams on plate ``p_src`` reflected and carried to plate ``q``."""
+        p = self.p
+        n, h = p.normal[p_src], p.offset_m[p_src]
+        nd = beams.d @ n
+        d = beams.d - 2.0 * nd[:, None] * n
+        # the reflected beam leaves into the half-space it came from, -sign(n̂·d̂_in)
+        rows = np.flatnonzero((np.abs(d @ p.normal[q]) > EDGE_ON_COS)
+                              & self._on_side(p_src, q, -np.sign(nd)))
+        if len(rows) == 0:
+            return None
+        d = d[rows]
+        a_m, b_m, _ = self._map(p_src, q, d)
+        src = beams.verts[rows]
+        verts = np.stack([a_m[:, None, 0, 0] * src[..., 0] + a_m[:, None, 0, 1] * src[..., 1],
+                          a_m[:, None, 1, 0] * src[..., 0] + a_m[:, None, 1, 1] * src[..., 1]],
+                         axis=2) + b_m[:, None, :]
+        # the part of plate q that lies ahead of the source plate along d̂ (u_src > tol), and
+        # inside plate q's edges
+        a_s, c_s = self._depth(q, p_src, d)
+        verts, keep = clip(verts, a_s, c_s - self.line_tol, self.area_tol)
+        rows, d = rows[keep], d[keep]
+        for alpha, gamma in zip(p.edge_alpha[q], p.edge_gamma[q], strict=True):
+            if len(rows) == 0:
+                return None
+            m = len(rows)
+            verts, keep = clip(verts, np.broadcast_to(alpha, (m, 2)), np.full(m, gamma),
+                               self.area_tol)
+            rows, d = rows[keep], d[keep]
+        if len(rows) == 0:
+            return None
+        e = beams.e[rows]
+        e_out = -e + 2.0 * (e @ n)[:, :, None] * n
+        c_out = beams.c[rows] + 2.0 * nd[rows] * h
+        out = _Beams(beams.dirs[rows], verts, d, c_out, e_out)
+        return self._unshadowed(out, q, d, p_src)[0]
+
+    def radiate(self, beams: _Beams, q: int, order: int, sums: np.ndarray) -> None:
+        """Add the PO radiation of the footprints ``beams`` on plate ``q`` to ``sums``
+        (N, F, bucket, rx, tx), where the radar sees them (always at order 1)."""
+        p = self.p
+        n = p.normal[q]
+        if order > 1:
+            r = self.r_hat[beams.dirs]
+            lit_normal_sign = -np.sign(beams.d @ n)
+            beams = beams.take(np.flatnonzero(lit_normal_sign * (r @ n) > 0.0))
+            if beams.count == 0:
+                return
+            whole = self.seen_whole.get(q)
+            check = np.arange(beams.count) if whole is None else \
+                np.flatnonzero(~whole[beams.dirs])
+            if len(check):
+                shadowed = beams.take(check)
+                shadowed = self._unshadowed(shadowed, q, -self.r_hat[shadowed.dirs], None)[0]
+                rest = np.ones(beams.count, dtype=bool)
+                rest[check] = False
+                beams = _Beams.join([beams.take(np.flatnonzero(rest)), shadowed])
+                if beams is None:
+                    return
+        self.pieces += beams.count
+        w = self.r_hat[beams.dirs] - beams.d              # (M, 3)
+        w_plane = w @ p.basis[q]                          # (M, 2): in-plane part of r̂ − d̂
+        path = (w @ p.origin_m[q]) - beams.c              # (M,) m
+        orientation = np.sign(signed_area(beams.verts))
+        pol = polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs])
+        bucket = order_bucket(order)
+        # frequencies in chunks: (M, F, K) temporaries stay below ~2^21 elements
+        step = max(1, (1 << 21) // max(1, beams.count * beams.verts.shape[1]))
+        for f0 in range(0, len(self.k), step):
+            k = self.k[f0:f0 + step]
+            g = k[None, :, None] * w_plane[:, None, :]                    # (M, F, 2)
+            integral = polygon_phase_integral(beams.verts, g) * orientation[:, None]
+            amp = (-1j * k / math.sqrt(4.0 * math.pi))[None, :] \
+                * np.exp(1j * k[None, :] * path[:, None]) * integral
+            contrib = amp[:, :, None, None] * pol[:, None, :, :]          # (M, F, 2, 2)
+            np.add.at(sums[:, f0:f0 + step, bucket], beams.dirs, contrib)
+
+
+def trace_block(parts: PlanarParts, r_hat: np.ndarray, theta_hat: np.ndarray,
+                phi_hat: np.ndarray, k: np.ndarray, max_bounces: int,
+                counters: dict | None = None) -> np.ndarray:
+    """Raw PO sums S (N, F, bucket, rx, tx), m, of the directions r̂ (N, 3) at wavenumbers k."""
+    tracer = _Tracer(parts, r_hat, theta_hat, phi_hat, k)
+    sums = np.zeros((len(r_hat), len(k), N_BUCKETS, 2, 2), dtype=np.complex128)
+    beams = {}
+    for q in range(parts.n_parts):
+        b = tracer.first_bounce(q)
+        if b.count:
+            tracer.radiate(b, q, 1, sums)
+            beams[q] = b
+    for order in range(2, max_bounces + 1):
+        arriving: dict[int, list[_Beams]] = {}
+        for p_src, b in beams.items():
+            for q in range(parts.n_parts):
+                if tracer.same_plane[p_src, q]:
+                    continue
+                out = tracer.next_bounce(b, p_src, q)
+                if out is not None and out.count:
+                    arriving.setdefault(q, []).append(out)
+        beams = {}
+        for q, lists in arriving.items():
+            joined = _Beams.join(lists)
+            if joined is not None:
+                tracer.radiate(joined, q, order, sums)
+                beams[q] = joined
+        if not beams:
+            break
+    if counters is not None:
+        counters["pieces"] = counters.get("pieces", 0) + tracer.pieces
+    return sums
+
+
+def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT_MAX_BOUNCES,
+                orders: Sequence[int] | None = None, target_attrs: dict | None = None,
+                stats: dict | None = None, max_parts: int = MAX_PARTS,
+                parts: PlanarParts | None = None, threads: int | None = None) -> Solution:
+    """Monostatic scattering matrix of a flat-plate PEC mesh on ``theta_rad × phi_rad`` by
+    exact beam tracing, as the :class:`rcs_solver.api.Solution` of :func:`rcs_solver.api.solve`
+    (same dims, order buckets, conventions; ``attrs["method"] == "beams"``, ``n_rays`` 0).
+
+    ``mesh``: anything with ``vertices`` (m) and ``faces``; its triangles are merged into planar
+    faces (:func:`rcs_solver.beams_faces.planar_parts`; ``parts`` may pass that result in). More
+    than ``max_parts`` convex plate parts is refused (:class:`InputError`). ``max_bounces`` and
+    ``orders`` as in :func:`rcs_solver.api.solve`; ``stats`` receives counters. ``threads``:
+    blocks of directions traced in parallel (default: ``$CORNERCAL_DRJIT_THREADS`` when set,
+    else the CPUs this process may use). The result does not depend on it beyond rounding.
+    """
+    freq = validate_frequencies(freq_hz)
+    theta, phi = validate_angles(theta_rad, phi_rad)
+    _, mb, sel = validate_settings(DEFAULT_RAYS_PER_WAVELENGTH, max_bounces, orders)
+    t_start = time.perf_counter()
+    if parts is None:
+        vertices, faces = check_mesh(mesh)
+        parts = planar_parts(vertices, faces)
+    check_part_count(parts, max_parts)
+    check_request_memory(len(theta), len(phi), len(freq), 1)
+    k = 2.0 * math.pi * freq / C0_M_PER_S
+    th_grid, ph_grid = np.meshgrid(theta, phi, indexing="ij")
+    r_hat, theta_hat, phi_hat = radar_basis(th_grid.ravel(), ph_grid.ravel())
+    n_dir = len(r_hat)
+    sums = np.empty((n_dir, len(freq), N_BUCKETS, 2, 2), dtype=np.complex128)
+    if threads is None:
+        env = os.environ.get(THREADS_ENV, "").strip()
+        threads = int(env) if env.isdigit() and int(env) >= 1 else usable_cpu_count()
+    if isinstance(threads, bool) or int(threads) != threads or int(threads) < 1:
+        raise InputError("threads", "must be a whole number >= 1", threads)
+    n_blocks = max(-(-n_dir // DIRECTION_BLOCK),
+                   min(int(threads), n_dir // MIN_DIRECTIONS_PER_THREAD))
+    bounds = np.linspace(0, n_dir, n_blocks + 1).round().astype(int)
+    block_counters = [{"pieces": 0} for _ in range(n_blocks)]
+
+    def run(i: int) -> None:
+        lo, hi = bounds[i], bounds[i + 1]
+        sums[lo:hi] = trace_block(parts, r_hat[lo:hi], theta_hat[lo:hi], phi_hat[lo:hi], k,
+                                  mb, block_counters[i])
+
+    if n_blocks > 1 and int(threads) > 1:
+        with ThreadPoolExecutor(max_workers=min(int(threads), n_blocks)) as pool:
+            list(pool.map(run, range(n_blocks)))
+    else:
+        for i in range(n_blocks):
+            run(i)
+    counters = {"pieces": sum(c["pieces"] for c in block_counters), "threads": int(threads)}
+    s_order = sums.reshape(len(theta), len(phi), len(freq), N_BUCKETS, 2, 2) \
+        .transpose(3, 2, 0, 1, 4, 5)
+    elapsed = time.perf_counter() - t_start
+    counters["seconds"] = elapsed
+    if stats is not None:
+        stats.update(counters)
+    attrs = {
+        "title": "cornercal PO monostatic RCS",
+        "method": "beams",
+        "method_description": "exact polygon-beam tracing of flat plates (clipping per bounce) "
+                              "with closed-form PO of every footprint (Gordon 1975)",
+        "package_version": None,  # filled in by Solution.dataset()
+        "git_commit": None,
+        "max_bounces": mb,
+        "orders": ",".join(str(o) for o in sel),
+        "time_convention": "exp(+j omega t)",
+        "phase_reference": "origin of the reflector frame",
+        "polarization_basis": "V=theta_hat, H=phi_hat (rx and tx)",
+        "n_faces": parts.n_faces,
+        "n_parts": parts.n_parts,
+        "beam_pieces_total": int(counters["pieces"]),
+        "threads": int(threads),
+        "solve_seconds": elapsed,
+    }
+    for key, value in (target_attrs or {}).items():
+        attrs[f"target_{key}"] = value if isinstance(value, str | int | float) else str(value)
+    n_rays = np.zeros((len(theta), len(phi)), dtype=np.int64)
+    return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+
+
+def solve_beams_dataset(mesh, freq_hz, theta_rad, phi_rad, **kwargs):
+    """:func:`solve_beams` as the xarray Dataset (what :func:`rcs_solver.api.solve` returns)."""
+    return solve_beams(mesh, freq_hz, theta_rad, phi_rad, **kwargs).dataset()
+
+
+def beams_applicable(mesh, max_parts: int = MAX_PARTS) -> bool:
+    """Whether the beam engine takes ``mesh`` (at most ``max_parts`` convex planar parts)."""
+    try:
+        vertices, faces = check_mesh(mesh)
+    except InputError:
+        return False
+    return planar_parts(vertices, faces).n_parts <= max_parts
