@@ -4,6 +4,14 @@ For a trihedral the inspection finds the three plates (the three largest planes 
 another), their common apex, the three edges, and from those the leg lengths, the three dihedral
 angles, the plate areas and the boresight. Nothing is read from the generator's parameters.
 
+Thick plates (0.5–5 mm solids: STEP, or STL/PLY/OBJ whose bodies share the vertices of their
+joints, butt-jointed, overlapping or running past a neighbour) are measured on their inner
+(reflecting) faces: the wound normals point out of the material, so the inner faces are the
+three planes that face one another and meet on all three, and each is clipped to the front of
+the other two (:func:`reflecting_surface`), which drops the strips that run on behind a
+neighbouring plate and every back, side and end face. The plates' shape (triangular or
+square, :func:`plate_shape`) tells which trihedral the part is.
+
 Definitions used (CONVENTIONS.md):
 - dihedral angle between plates P and Q with lit-side unit normals n_P, n_Q:
   D = π − arccos(n_P · n_Q) (90° for a perfect corner); its error is D − 90°;
@@ -52,6 +60,7 @@ def plane_patches(mesh: trimesh.Trimesh, angle_tol_rad: float = 1e-5) -> list[Pl
     normals = mesh.face_normals
     areas = mesh.area_faces
     centers = mesh.triangles_center
+    tris = mesh.triangles
     scale = float(np.ptp(mesh.vertices, axis=0).max()) or 1.0
     dist_tol = ON_PLANE_REL * scale
     cos_tol = math.cos(angle_tol_rad)
@@ -63,7 +72,13 @@ def plane_patches(mesh: trimesh.Trimesh, angle_tol_rad: float = 1e-5) -> list[Pl
         n = normals[fid]
         d = float(n @ centers[fid])
         for k, (nk, dk) in enumerate(keys):
-            if float(n @ nk) > cos_tol and abs(d - dk) < dist_tol:
+            # same plane: same normal and offset; or, for small and sliver triangles whose
+            # normals float32 rounding tilts (a posed fine grid), same side and all three
+            # vertices on the plane to 10 × the rounding tolerance (distinct plates differ
+            # by tens of degrees or by a plate thickness of ≥ 0.1 mm)
+            if (float(n @ nk) > cos_tol and abs(d - dk) < dist_tol) or (
+                    float(n @ nk) > 0.9
+                    and float(np.abs(tris[fid] @ nk - dk).max()) < 10 * dist_tol):
                 patches[k].append(int(fid))
                 break
         else:
@@ -100,15 +115,21 @@ def _facing_each_other(patches: list[PlanePatch], margin_m: float) -> bool:
     return True
 
 
-def _meet_at_a_vertex(mesh: trimesh.Trimesh, patches: list[PlanePatch]) -> bool:
-    """True when three planes meet at a mesh vertex (a reflector's apex; the back faces of
-    separate thick plates meet at a point in the air instead)."""
+def _meet_on_the_plates(mesh: trimesh.Trimesh, patches: list[PlanePatch]) -> bool:
+    """True when three planes meet at a point on all three patches (a reflector's apex; the
+    back faces of separate thick plates meet at a point in the air instead). The point need
+    not be a mesh vertex: bodies that overlap at the corner cross there."""
     n = np.array([p.normal for p in patches])
     if abs(np.linalg.det(n)) < 1e-9:
         return False
     apex = np.linalg.solve(n, np.array([p.offset_m for p in patches]))
     scale = float(np.ptp(mesh.vertices, axis=0).max())
-    return bool(np.linalg.norm(mesh.vertices - apex, axis=1).min() < ON_PLANE_REL * scale)
+    for p in patches:
+        tris = mesh.vertices[mesh.faces[p.face_ids]]
+        foot = trimesh.triangles.closest_point(tris, np.repeat(apex[None], len(tris), 0))
+        if float(np.linalg.norm(foot - apex, axis=1).min()) > 10 * ON_PLANE_REL * scale:
+            return False
+    return True
 
 
 def _lit_side(patches: list[PlanePatch]) -> list[PlanePatch]:
@@ -121,31 +142,99 @@ def _lit_side(patches: list[PlanePatch]) -> list[PlanePatch]:
     return out
 
 
+def _best_corner(mesh: trimesh.Trimesh, patches: list[PlanePatch], n_plates: int,
+                 as_wound: bool) -> list[PlanePatch] | None:
+    """The largest-area ``n_plates`` patches that face one another (three: and whose planes
+    meet on all three, the apex), normals as wound or turned toward the others."""
+    scale = float(np.ptp(mesh.vertices, axis=0).max())
+    best, best_area = None, -1.0
+    for combo in itertools.combinations(patches, n_plates):
+        combo = list(combo) if as_wound else _lit_side(list(combo))
+        area = sum(p.area_m2 for p in combo)
+        if area > best_area and _facing_each_other(combo, 1e-6 * scale) and (
+                n_plates != 3 or _meet_on_the_plates(mesh, combo)):
+            best, best_area = combo, area
+    return best
+
+
 def find_corner_plates(mesh: trimesh.Trimesh, n_plates: int, candidates: int = 16
                        ) -> list[PlanePatch]:
     """The ``n_plates`` largest planes of the mesh that form a concave (reflecting) corner.
 
-    For a watertight solid the wound normals point out of the material, so the inner faces of a
-    thick reflector face one another while its outer faces do not; for an open surface the
-    normals are first turned toward the other plates. Three plates must also meet at a mesh
-    vertex, the apex.
+    The wound normals are tried first: a solid (thick plates, one or several closed bodies,
+    from STEP, or from STL/PLY/OBJ where the bodies share the vertices of their joints and the
+    mesh is no longer watertight) has them out of the material, so the inner faces of a thick
+    reflector face one another while its outer and back faces do not. Only when no such set
+    exists (an open surface wound either way) are the normals turned toward the other plates.
+    Three plates must also meet at a point that lies on all three (the apex).
     """
     patches = plane_patches(mesh)[:candidates]
     if len(patches) < n_plates:
         raise InputError("mesh", f"must have at least {n_plates} planar plates to inspect as "
                          "this target", f"{len(patches)} plane(s)")
-    scale = float(np.ptp(mesh.vertices, axis=0).max())
-    best, best_area = None, -1.0
-    for combo in itertools.combinations(patches, n_plates):
-        combo = list(combo) if mesh.is_watertight else _lit_side(list(combo))
-        area = sum(p.area_m2 for p in combo)
-        if area > best_area and _facing_each_other(combo, 1e-6 * scale) and (
-                n_plates != 3 or _meet_at_a_vertex(mesh, combo)):
-            best, best_area = combo, area
+    best = _best_corner(mesh, patches, n_plates, as_wound=True)
+    if best is None and not mesh.is_watertight:
+        best = _best_corner(mesh, patches, n_plates, as_wound=False)
     if best is None:
         raise InputError("mesh", f"must contain {n_plates} plates that face one another "
                          "(a corner reflector)", "no such set of planes")
     return best
+
+
+def reflecting_surface(mesh: trimesh.Trimesh, plates: list[PlanePatch]) -> trimesh.Trimesh:
+    """The reflector's inside alone: each corner plate's faces clipped to the front of the
+    other plates' planes, as one open surface wound toward the lit side.
+
+    For zero-thickness meshes nothing is cut. For thick plates this drops what no ray from the
+    open side can reach: the strip of an inner face that runs on behind a neighbouring plate
+    (overlapping or butt-jointed bodies, or a box longer by the thickness), and every back,
+    side and end face. Legs, dihedral angles and seams are then measured as on the STEP's
+    inner faces (float rounding ~1e-6 of the model size).
+    """
+    scale = float(np.ptp(mesh.vertices, axis=0).max()) or 1.0
+    tol = ON_PLANE_REL * scale
+    triangles = []
+    for p in plates:
+        tris = mesh.vertices[mesh.faces[p.face_ids]]
+        if float(np.mean(mesh.face_normals[p.face_ids] @ p.normal)) < 0:
+            tris = tris[:, ::-1]
+        for q in plates:
+            if q is not p:
+                tris = _clip_triangles(tris, q.normal, q.offset_m, tol)
+        if len(tris) == 0:
+            raise InputError("mesh", "must have every plate in front of the others "
+                             "(a corner reflector)", "a plate lies behind another")
+        triangles.append(tris)
+    tris = np.concatenate(triangles)
+    surface = trimesh.Trimesh(tris.reshape(-1, 3), np.arange(3 * len(tris)).reshape(-1, 3),
+                              process=False)
+    surface.merge_vertices(digits_vertex=12)
+    return surface
+
+
+def _clip_triangles(tris: np.ndarray, normal: np.ndarray, offset: float, tol: float
+                    ) -> np.ndarray:
+    """The parts of triangles ``tris`` (n, 3, 3) with n·x ≥ offset (Sutherland–Hodgman on
+    each triangle, the kept polygon fanned), winding kept; vertices within ``tol`` of the
+    plane count as on it (kept as they are)."""
+    dist = tris @ normal - offset
+    inside = dist >= -tol
+    keep = inside.all(axis=1)
+    out = [tris[keep]]
+    for tri, d, ins in zip(tris[~keep], dist[~keep], inside[~keep], strict=True):
+        poly = []
+        for k in range(3):
+            a, b, da, db = tri[k], tri[(k + 1) % 3], d[k], d[(k + 1) % 3]
+            if ins[k]:
+                poly.append(a)
+            if ins[k] != ins[(k + 1) % 3]:
+                t = min(1.0, max(0.0, da / (da - db)))
+                poly.append(a + (b - a) * t)
+        out += [np.array([poly[0], poly[i], poly[i + 1]])[None] for i in range(1, len(poly) - 1)]
+    tris = np.concatenate(out)
+    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]),
+                                axis=1)
+    return tris[area > 0]
 
 
 def _on_line_projections(mesh: trimesh.Trimesh, apex: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -221,12 +310,18 @@ def find_corner_plates_fitted(mesh: trimesh.Trimesh, n_plates: int = 3, candidat
         raise InputError("mesh", f"must have at least {n_plates} plates to inspect as this "
                          "target", f"{len(patches)} smooth region(s)")
     scale = float(np.ptp(mesh.vertices, axis=0).max())
-    best, best_area = None, -1.0
-    for combo in itertools.combinations(patches, n_plates):
-        combo = _lit_side(list(combo))
-        area = sum(p.area_m2 for p in combo)
-        if area > best_area and _facing_each_other(combo, 1e-3 * scale):
-            best, best_area = combo, area
+    best = None
+    # wound normals first (thick bowed plates: the inner faces; the back faces face away),
+    # then turned toward one another (an open surface wound either way)
+    for as_wound in (True, False):
+        best_area = -1.0
+        for combo in itertools.combinations(patches, n_plates):
+            combo = list(combo) if as_wound else _lit_side(list(combo))
+            area = sum(p.area_m2 for p in combo)
+            if area > best_area and _facing_each_other(combo, 1e-3 * scale):
+                best, best_area = combo, area
+        if best is not None:
+            break
     if best is None:
         raise InputError("mesh", f"must contain {n_plates} plates that face one another "
                          "(a corner reflector)", "no such set of surfaces")
@@ -448,6 +543,29 @@ INSPECTORS = {
 }
 
 
+#: Plate area over the parallelogram of its two legs: ½ for a triangular plate, 1 for a square
+#: one. A plate is read as one or the other within this band of that ratio (seam gaps, bows and
+#: cut corners move it by a few per cent); outside, its shape is ambiguous.
+SHAPE_RATIO_BAND = {"trihedral": (0.42, 0.58), "square-trihedral": (0.85, 1.1)}
+
+
+def plate_shape(result: dict) -> dict:
+    """Which trihedral the plates' shapes say: ``{"kind": "trihedral" | "square-trihedral" |
+    None (ambiguous), "area_ratios": [...]}``, each ratio the plate's area over |e_a × e_b| l_a
+    l_b (the parallelogram of its two legs), plates (xy, yz, zx)."""
+    e = np.asarray(result["edges"], float)
+    legs = dict(zip("xyz", result["legs_m"], strict=True))
+    axes = dict(zip("xyz", e, strict=True))
+    ratios = []
+    for (a, b), area in zip((("x", "y"), ("y", "z"), ("z", "x")), result["plate_areas_m2"],
+                            strict=True):
+        par = float(np.linalg.norm(np.cross(axes[a], axes[b]))) * legs[a] * legs[b]
+        ratios.append(float(area / par) if par > 0 else math.nan)
+    kind = next((k for k, (lo, hi) in SHAPE_RATIO_BAND.items()
+                 if all(lo <= r <= hi for r in ratios)), None)
+    return {"kind": kind, "area_ratios": ratios}
+
+
 def inspect_mesh(mesh: trimesh.Trimesh, kind: str = "trihedral") -> dict:
     """Inspection of ``mesh`` as a target of ``kind``, plus :func:`summary` (SI units)."""
     if kind not in INSPECTORS:
@@ -457,12 +575,19 @@ def inspect_mesh(mesh: trimesh.Trimesh, kind: str = "trihedral") -> dict:
         if not _largest_regions_planar(mesh):
             fitted = find_corner_plates_fitted(mesh, 3)
         try:
-            result = inspect_trihedral(mesh, fitted)
+            if fitted is None:
+                # exact planes: measure on the inner (reflecting) faces alone, clipped where
+                # thick plates run on behind their neighbours
+                result = inspect_trihedral(
+                    reflecting_surface(mesh, find_corner_plates(mesh, 3)))
+            else:
+                result = inspect_trihedral(mesh, fitted)
         except InputError:
             if fitted is not None:
                 raise
             result = inspect_trihedral(mesh, find_corner_plates_fitted(mesh, 3))
-        return {"target": kind, **summary(mesh), **result}
+        return {"target": kind, **summary(mesh), **result,
+                "plate_shape": plate_shape(result)}
     return {"target": kind, **summary(mesh), **INSPECTORS[kind](mesh)}
 
 

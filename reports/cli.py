@@ -1,11 +1,17 @@
 """The `cornercal` command line: a thin Typer layer over the four stages, no physics here.
 
 Every sub-command lives in its own module under reports/commands/ and registers itself on the
-one Typer app below. Whatever goes wrong, the user sees one line on stderr naming the cause:
+one Typer app below. Exit codes, the same for every command, so that a CI can tell a verdict
+from a breakdown:
 
+- exit 0: done (and, for the commands that judge — ``verify``, ``validate``, ``report`` — passed);
+- exit 1: a verdict of FAIL (a part out of budget, a failing check), the command itself worked;
 - exit 2: bad input (an :class:`geometry.errors.InputError`, or a usage error of the options);
-- exit 1: a failure inside (an OSError such as a full disk, a MemoryError, any other exception);
+- exit 3: an internal error (an OSError such as a full disk, a MemoryError, any other
+  exception);
 - exit 130: interrupted (Ctrl-C).
+
+Whatever goes wrong (2, 3), the user sees one line on stderr naming the cause.
 
 ``cornercal --debug COMMAND ...`` prints the traceback instead of the one line.
 """
@@ -34,6 +40,8 @@ app = typer.Typer(
 _DEBUG = {"on": False}
 #: The longest error line printed (a cause, not a dump).
 MAX_ERROR_CHARS = 400
+#: Exit codes of every command (module docs).
+EXIT_OK, EXIT_FAIL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
 
 @app.callback()
@@ -110,13 +118,14 @@ def _os_message(exc: OSError) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point: one line on stderr and exit code 2 or 1 for any error."""
+    """Console-script entry point: one line on stderr and exit code 2 (bad input) or 3
+    (internal error) for any error; a command's own verdict exits 0 or 1."""
     _DEBUG["on"] = False
     try:
         _register_commands(invoked_command(sys.argv[1:] if argv is None else list(argv)))
         result = app(args=argv, standalone_mode=False)
     except InputError as exc:
-        _fail(str(exc), 2)
+        _fail(str(exc), EXIT_BAD_INPUT)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
@@ -127,22 +136,22 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(0)
         message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
         typer.echo(f"error: {_one_line(message)}", err=True)
-        sys.exit(2)
+        sys.exit(EXIT_BAD_INPUT)
     except MemoryError as exc:
         _fail(f"out of memory ({str(exc) or 'an allocation failed'}); ask for fewer angles, "
-              "frequencies, rays or realizations", 1)
+              "frequencies, rays or realizations", EXIT_INTERNAL)
     except OSError as exc:
-        _fail(_os_message(exc), 1)
+        _fail(_os_message(exc), EXIT_INTERNAL)
     except Exception as exc:  # noqa: BLE001 - a failure inside: one line, --debug for more
         _fail(f"internal error: {type(exc).__name__}: {exc} (run cornercal --debug ... for "
-              "the traceback)", 1)
+              "the traceback)", EXIT_INTERNAL)
     sys.exit(result if isinstance(result, int) else 0)
 
 
 def _exit_code(exc: SystemExit) -> int:
     if exc.code is None:
         return 0
-    return exc.code if isinstance(exc.code, int) else 1
+    return exc.code if isinstance(exc.code, int) else EXIT_INTERNAL
 
 
 def _skip_mitsuba_ad_integrators() -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import errno
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -97,26 +96,25 @@ def test_debug_shows_the_traceback_instead(tmp_path):
 
 
 def test_rcs_request_too_large_for_memory_ends_in_seconds(tmp_path):
-    """8.1e9 directions (tens of GiB): refused up front (2) or a MemoryError (1), never a trace."""
-    t0 = time.perf_counter()
+    """8.1e9 directions (tens of GiB): refused up front (2) or a MemoryError (3), never a trace.
+
+    No assert on wall-clock time (issue 19 §6): the subprocess's timeout is only a hang guard."""
     res = cornercal(tmp_path, "rcs", "--theta-deg", "0:90:0.001", "--phi-deg", "0:90:0.001",
                     timeout=120)
-    seconds = time.perf_counter() - t0
     lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode in (1, 2), res.stderr
+    assert res.returncode in (2, 3), res.stderr  # refused (2) or out of memory inside (3)
     assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr
-    assert seconds < 60  # startup is ~2 s; no allocation of the full request is attempted
     assert list(tmp_path.iterdir()) == []
 
 
 def test_unwritable_output_folder(tmp_path):
-    """/sys is read-only even for root: one line naming the --out path, exit 1 (or 2)."""
+    """/sys is read-only even for root: one line naming the --out path, exit 3 (or 2)."""
     res = cornercal(tmp_path, "geometry", "--leg", "0.1", "--out", "/sys/cornercal-t.stl")
     line = _one_line(res, res.returncode, "/sys/cornercal-t.stl")
-    assert res.returncode in (1, 2) and ".stl" in line
+    assert res.returncode in (2, 3) and ".stl" in line
 
 
-# -- failures inside: exit 1 (in-process, a test command raises) --------------------------------
+# -- failures inside: exit 3, never 1 (a FAIL verdict) (in-process, a test command raises) -----
 
 class _Failing:
     """A command module whose ``boom KIND`` raises the failure named KIND."""
@@ -138,10 +136,10 @@ class _Failing:
 
 
 @pytest.mark.parametrize("kind", sorted(_Failing.FAILURES))
-def test_failure_inside_is_one_line_exit_1(monkeypatch, capsys, kind):
+def test_failure_inside_is_one_line_exit_3(monkeypatch, capsys, kind):
     run = isolated_cli(monkeypatch, capsys, _Failing, "boom")
     code, out, err = run(kind)
-    assert code == 1, err
+    assert code == 3, err  # internal error: 3, told apart from a FAIL verdict (1)
     assert err.count("\n") == 1 and err.startswith("error: ") and "Traceback" not in err, err
     assert _Failing.FAILURES[kind][1] in err
 
@@ -155,15 +153,15 @@ def test_debug_option_of_the_root_shows_the_traceback(monkeypatch, capsys, kind)
     with pytest.raises(SystemExit) as exc:
         cli.main(["--debug", "boom", kind])
     err = capsys.readouterr().err
-    assert exc.value.code == 1 and "Traceback" in err
+    assert exc.value.code == 3 and "Traceback" in err
     with pytest.raises(SystemExit) as exc:  # and the next call is back to one line
         cli.main(["boom", kind])
     err = capsys.readouterr().err
-    assert exc.value.code == 1 and err.count("\n") == 1 and "Traceback" not in err
+    assert exc.value.code == 3 and err.count("\n") == 1 and "Traceback" not in err
 
 
 def test_full_disk_while_writing_leaves_the_earlier_file(monkeypatch, capsys, tmp_path):
-    """ENOSPC in the middle of a write: exit 1, one line, the earlier output intact."""
+    """ENOSPC in the middle of a write: exit 3, one line, the earlier output intact."""
     import geometry.io
 
     run = isolated_cli(monkeypatch, capsys, geometry_cmd, "geometry")
@@ -178,7 +176,7 @@ def test_full_disk_while_writing_leaves_the_earlier_file(monkeypatch, capsys, tm
 
     monkeypatch.setattr(geometry.io, "write_mesh", half_write)
     code, _, err = run("--leg", "0.2", "--out", target)
-    assert code == 1 and err.count("\n") == 1 and "No space left on device" in err, err
+    assert code == 3 and err.count("\n") == 1 and "No space left on device" in err, err
     assert _listing(tmp_path) == before  # no temporary, the earlier file byte-identical
 
 

@@ -100,3 +100,86 @@ def test_plate_area_and_normal():
 def test_a_flat_mesh_is_not_a_trihedral():
     with pytest.raises(InputError, match="mesh"):
         inspect_mesh(plate_mesh((0.1, 0.1)), "trihedral")
+
+
+# -- thick plates from mesh files (issue 19): the inner faces, measured as from the STEP --------
+
+#: From a mesh file the numbers are float32 (STL) or printed decimals: 0.1 mm and 0.01° are the
+#: issue's tolerances, far above that rounding and far below a plate thickness (0.5–5 mm).
+FILE_LEG_TOL_M = 1e-4
+FILE_ANGLE_TOL_DEG = 0.01
+
+
+def _inspect_file(path, unit):
+    from geometry.io import read_model
+
+    return inspect_mesh(read_model(path, unit), "trihedral")
+
+
+def _same_as(result: dict, ref: dict) -> None:
+    assert np.allclose(result["legs_m"], ref["legs_m"], rtol=0, atol=FILE_LEG_TOL_M)
+    assert np.allclose(np.degrees(result["dihedral_errors_rad"]),
+                       np.degrees(ref["dihedral_errors_rad"]), rtol=0, atol=FILE_ANGLE_TOL_DEG)
+    assert np.allclose(result["seam_gap_m"], ref["seam_gap_m"], rtol=0, atol=FILE_LEG_TOL_M)
+    assert np.allclose(result["boresight_rad"], ref["boresight_rad"], rtol=0,
+                       atol=math.radians(FILE_ANGLE_TOL_DEG))
+
+
+@pytest.mark.parametrize("thickness_m", [5e-4, 2e-3, 5e-3])
+def test_cornercal_thick_plates_from_stl_ply_obj_measure_like_the_step(tmp_path, thickness_m):
+    """``geometry --thickness T --out part.{stl,ply,obj,step}``: every format measures the
+    requested legs and dihedral errors (independent of the file: the request), seams 0."""
+    from geometry.cad import target_shape
+    from geometry.io import write_mesh, write_step
+
+    errs = tuple(math.radians(v) for v in (0.6, -0.4, 0.25))
+    t = Trihedral((0.1, 0.09, 0.11), errs, thickness_m)
+    write_step(target_shape(t), tmp_path / "p.step")
+    ref = _inspect_file(tmp_path / "p.step", None)
+    assert np.allclose(ref["legs_m"], t.legs_m, rtol=0, atol=FILE_LEG_TOL_M)
+    assert np.allclose(ref["dihedral_errors_rad"], errs, rtol=0,
+                       atol=math.radians(FILE_ANGLE_TOL_DEG))
+    mesh = cad_mesh(t)
+    for ext in ("stl", "ply", "obj"):
+        write_mesh(mesh, tmp_path / f"p.{ext}")
+        got = _inspect_file(tmp_path / f"p.{ext}", "m")
+        _same_as(got, ref)
+        assert max(got["seam_gap_m"]) < FILE_LEG_TOL_M, ext
+        assert got["plate_shape"]["kind"] == "trihedral"
+
+
+def _box(cq, x0, x1, y0, y1, z0, z1):
+    return cq.Workplane().box(x1 - x0, y1 - y0, z1 - z0, centered=False) \
+        .translate((x0, y0, z0)).val()
+
+
+@pytest.mark.parametrize("joint", ["butt", "overlap", "cyclic"])
+@pytest.mark.parametrize("t_mm", [0.5, 2.0, 5.0])
+def test_three_cadquery_boxes_from_stl_measure_like_the_step(tmp_path, joint, t_mm):
+    """A square trihedral built directly with CadQuery (not cornercal's geometry): three boxes
+    of thickness t behind the planes z = 0, x = 0, y = 0, legs 100 mm. Joints: butt (boxes
+    touch along the inner edges), overlap (every box runs t past the corner), cyclic (each box
+    runs t past one neighbour). From STL (millimetres) and from STEP: legs 100 mm, right
+    angles, seams 0, square plates (the construction, not a run, gives these numbers). Dihedral
+    errors of thick plates are covered by cornercal's parts above: a turned box cannot stay
+    flush with both neighbours."""
+    import cadquery as cq
+
+    L, t = 100.0, t_mm
+    a0 = {"butt": 0.0, "overlap": -t, "cyclic": -t}[joint]
+    boxes = {"butt": [(0, L, 0, L, -t, 0), (-t, 0, 0, L, 0, L), (0, L, -t, 0, 0, L)],
+             "overlap": [(a0, L, a0, L, -t, 0), (-t, 0, a0, L, a0, L), (a0, L, -t, 0, a0, L)],
+             "cyclic": [(0, L, -t, L, -t, 0), (-t, 0, 0, L, -t, L), (-t, L, -t, 0, 0, L)]}
+    solids = [_box(cq, *b) for b in boxes[joint]]
+    part = cq.Workplane().add(cq.Compound.makeCompound(solids))
+    cq.exporters.export(part, str(tmp_path / "boxes.stl"))
+    cq.exporters.export(part, str(tmp_path / "boxes.step"))
+    ref = _inspect_file(tmp_path / "boxes.step", None)
+    got = _inspect_file(tmp_path / "boxes.stl", "mm")
+    _same_as(got, ref)
+    for r in (ref, got):
+        assert np.allclose(r["legs_m"], 0.1, rtol=0, atol=FILE_LEG_TOL_M)
+        assert np.allclose(np.degrees(r["dihedral_errors_rad"]), 0.0, rtol=0,
+                           atol=FILE_ANGLE_TOL_DEG)
+        assert max(r["seam_gap_m"]) < FILE_LEG_TOL_M
+        assert r["plate_shape"]["kind"] == "square-trihedral"

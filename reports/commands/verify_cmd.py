@@ -3,32 +3,56 @@
 The inverse of the tolerance table, for a manufacturer's CI::
 
     cornercal verify --mesh part.step --unit mm --leg 0.1 --band 76-77 --loss-budget-db 1 \\
-        [--window-deg 5] [--json] [--report DIR]
+        [--target trihedral|square-trihedral] [--window-deg 5] \\
+        [--drawing-tolerance leg=0.5mm,dihedral=10arcmin] [--advice-limits table|laws] \\
+        [--json] [--report DIR]
 
 1. The part is measured back from its mesh alone (:func:`geometry.inspect.inspect_mesh`, the
    same as ``geometry --inspect``: exactly planar plates, else best-fit plates of bowed, rough or
-   warped ones; holes, brackets and bends are other faces of the mesh): legs, dihedral errors,
-   flatness, roughness, seam gaps.
-2. Its RCS is solved across the band (``--band-points`` frequencies, edges included) and over
+   warped ones; thick plates from STEP, STL, PLY or OBJ by their inner faces): legs, dihedral
+   errors, flatness, roughness, seam gaps, and the plates' shape (triangular or square).
+2. Its kind (``--target``, else read from the plates' shapes; refused with exit 2 when the
+   shapes are ambiguous or contradict ``--target``) picks the reference: the perfect
+   zero-thickness reflector of that kind and the nominal leg (``"reference"`` in the JSON).
+3. Its RCS is solved across the band (``--band-points`` frequencies, edges included) and over
    the incidence window around its measured boresight (the centre and two rings at ½ and 1 ×
    ``--window-deg``, eight azimuths each), in the part's own frame (its measured edges), and
-   compared with the perfect reflector of the nominal leg at the same relative directions and
-   frequencies: L = σ_part / σ_perfect; the worst loss is the smallest L.
-3. Criteria, each with its measured value, its limit and PASS/FAIL. The decisive one is the worst
-   loss against the budget. The others are diagnostic limits, each the size of that defect that
-   *alone* spends the whole budget at the top of the band, from closed laws computed without the
-   solver: leg (σ ∝ l⁴), the rms dihedral error (the sinc⁴ main lobe of eq. 3.58 of its rms,
-   docs/validation.md), flatness (the aperture-phase model of a bow of that sagitta), roughness
-   (Ruze), seam gap (the GO aperture with the gaps cut out).
+   compared with the reference at the same relative directions and frequencies:
+   L = σ_part / σ_perfect; the worst loss is the smallest L.
+4. **The verdict is the worst loss against ``--loss-budget-db``, and nothing else**
+   (``"decided_by": "worst_loss"``; ``"criteria"`` holds that one criterion). A defect that
+   gains RCS (a longer leg) can never fail it.
+5. **Advice**: each measured defect beside a limit, never part of the verdict (``"advice"``:
+   ``{key, name, value, limit, unit, within, basis}``). With ``--advice-limits table`` (the
+   default) the limits of flatness, seam gap and dihedral error are the tolerance table's own
+   (the numbers ``cornercal tolerance`` prints for this leg, band, band points and rays/λ at its
+   default confidence 0.99 and seed 0): flatness the smooth-shape limit of
+   :func:`validation.montecarlo.defect_tolerance.flatness_limits` (with ``limit_any_surface``,
+   ``limit_random``, ``deciding_shape``, ``deciding_loss_db`` beside it; labelled "not
+   computed" where that function is missing), seam its deterministic seam row, dihedral its
+   σ row (about a minute of solves, cached per process). The leg (a shortfall, σ ∝ l⁴) and
+   roughness (Ruze: the table's roughness row, random surfaces on a fine mesh, costs too much
+   for a sign-off) are closed laws, and say so in their ``basis``. ``--advice-limits laws``
+   uses closed laws only (the aperture-phase flatness law, which the solver contradicts, is
+   not used: flatness then has no limit).
+6. **Drawing**: ``--drawing-tolerance KEY=VALUE+UNIT`` (repeatable or comma list; keys leg,
+   dihedral, flatness, seam, roughness; lengths in mm, um or m, angles in arcmin or deg) is a
+   dimensional check of the measured part against its drawing (leg deviations of either sign,
+   largest |δ|, flatness, seam, Rq), reported apart as ``"drawing"`` with its own verdict
+   ``"drawing_passed"``. It is the manufacturer's drawing, so outside it the command also
+   exits 1; ``"rcs_passed"`` still tells the RCS verdict alone.
 
-Exit 0 when every criterion passes, 1 when one fails, 2 on bad input. ``--json`` prints
-``{"passed", "worst_loss_db", "criteria": [{"name", "value", "limit", "unit", "passed"}], ...}``;
+Exit codes (as every command, :mod:`reports.cli`): 0 PASS (RCS and, when given, drawing);
+1 FAIL; 2 bad input (nothing written); 3 internal error. ``--json`` prints ``{"passed",
+"rcs_passed", "drawing_passed", "decided_by", "worst_loss_db", "criteria": [{"name", "value",
+"limit", "unit", "passed"}], "advice": [...], "drawing": [...], "reference": {...}, ...}``;
 ``--report DIR`` writes a one-page HTML sign-off with its figures (same folder-safety rule as
 ``report``: a new or empty folder, or an earlier sign-off that holds only its own files).
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -91,8 +115,60 @@ def criterion(name: str, value: float, limit: float, unit: str, passed: bool, **
             "passed": bool(passed), **extra}
 
 
-def single_defect_limits(leg_m: float, freq_max_hz: float, budget_db: float) -> dict:
-    """Each defect's size that alone spends the whole budget (closed laws, no solver), SI."""
+def advice_item(key: str, name: str, value: float, limit: float | None, unit: str,
+                basis: str, **extra) -> dict:
+    """One measured defect beside a limit: advice, never part of the verdict. ``within`` is
+    None where no limit was computed."""
+    return {"key": key, "name": name, "value": float(value),
+            "limit": None if limit is None else float(limit), "unit": unit,
+            "within": None if limit is None else bool(value <= limit), "basis": basis, **extra}
+
+
+#: --advice-limits: "table" = the tolerance table's own solver-derived limits where verify can
+#: afford them (flatness, seam, dihedral); "laws" = closed laws only, each labelled.
+ADVICE_MODES = ("table", "laws")
+#: The tolerance table's default confidence and seed (``cornercal tolerance``), so that the
+#: advice limits are the numbers that command prints for this leg and band.
+TABLE_CONFIDENCE = 0.99
+TABLE_SEED = 0
+
+
+@functools.lru_cache(maxsize=8)
+def _table_row(defect: str, leg_m: float, band_hz: tuple, band_points: int, budget_db: float,
+               rpw: float) -> dict:
+    """The ``cornercal tolerance`` row of one defect (its default confidence and seed)."""
+    from validation.montecarlo.defect_tolerance import (
+        DefectToleranceConfig,
+        defect_tolerance_table,
+    )
+
+    cfg = DefectToleranceConfig(legs_m=(leg_m,), band_hz=band_hz, loss_budget_db=budget_db,
+                                confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
+                                band_points=band_points, defects=(defect,), combined=False,
+                                rays_per_wavelength=rpw)
+    return defect_tolerance_table(cfg)["rows"][0]
+
+
+@functools.lru_cache(maxsize=8)
+def _flatness_limits(leg_m: float, freqs_hz: tuple, budget_db: float, rpw: float):
+    """validation.montecarlo.defect_tolerance.flatness_limits (SI), or None where that
+    function does not exist (yet) in this installation."""
+    import numpy as np
+
+    try:
+        from validation.montecarlo.defect_tolerance import flatness_limits
+    except (ImportError, AttributeError):
+        return None
+    return flatness_limits(leg_m, np.asarray(freqs_hz), budget_db,
+                           confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
+                           rays_per_wavelength=rpw)
+
+
+def closed_law_limits(leg_m: float, freq_max_hz: float, budget_db: float) -> dict:
+    """Each defect's size that alone spends the whole budget at the top of the band, from
+    closed laws (no solver), SI: a leg shortfall (σ ∝ l⁴ of a uniformly shrunk corner), the
+    rms dihedral error (the sinc⁴ main lobe of eq. 3.58 of its rms, docs/validation.md),
+    roughness (Ruze), seam gap (the GO aperture with the gaps cut out)."""
     from geometry.defects import Defects, defect_plates
     from geometry.frame import BORESIGHT_PHI_RAD as PH
     from geometry.frame import BORESIGHT_THETA_RAD as TH
@@ -101,44 +177,169 @@ def single_defect_limits(leg_m: float, freq_max_hz: float, budget_db: float) -> 
 
     thr = 10.0 ** (-budget_db / 10.0)
     t = Trihedral((leg_m,) * 3)
-
-    def bisect(f, lo, hi, n=30):
-        for _ in range(n):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if f(mid) >= thr else (lo, mid)
-        return lo
-
     a0 = aperture.go_aperture_area_m2(t, TH, PH)
 
     def seam_loss(g):
         cut = aperture.PlateSet(defect_plates(t, Defects(seam_gap_m=g)))
         return (aperture.go_aperture_area_m2(cut, TH, PH) / a0) ** 2
 
-    def bow_loss(h):
-        return float(aperture.defect_loss(t, Defects(bow_m=(h,) * 3), freq_max_hz, TH, PH)[0])
+    lo, hi = 0.0, 0.2 * leg_m
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if seam_loss(mid) >= thr else (lo, mid)
+    return {"leg_shortfall_m": leg_m * (1.0 - thr ** 0.25),
+            "dihedral_rms_rad": float(non_orth.inverse_main_lobe([thr], leg_m,
+                                                                 freq_max_hz)[0]),
+            "roughness_rq_m": ruze.ruze_rq_for_loss(thr, freq_max_hz), "seam_gap_m": lo}
 
-    return {
-        "leg_m": leg_m * (1.0 - thr ** 0.25),
-        "dihedral_rms_rad": float(non_orth.inverse_main_lobe([thr], leg_m, freq_max_hz)[0]),
-        "flatness_m": bisect(bow_loss, 0.0, 0.05 * leg_m, 20),
-        "roughness_rq_m": ruze.ruze_rq_for_loss(thr, freq_max_hz),
-        "seam_gap_m": bisect(seam_loss, 0.0, 0.2 * leg_m),
-    }
+
+def advice(measured: dict, leg_m: float, band_hz, freqs, band_points: int, budget_db: float,
+           rpw: float, mode: str) -> list[dict]:
+    """The measured defects, each beside a limit (see the module docs for which limit)."""
+    import numpy as np
+
+    freqs = np.asarray(freqs, float)
+    laws = closed_law_limits(leg_m, float(freqs.max()), budget_db)
+    legs = np.asarray(measured["legs_m"])
+    errs = np.asarray(measured["dihedral_errors_rad"])
+    rms = float(np.sqrt(np.mean(errs ** 2)))
+    shortfall = max(0.0, float(leg_m - legs.min()))
+    table = mode == "table"
+    law = "closed law: that defect alone spends the whole budget at the top of the band"
+    out = [advice_item(
+        "leg", "largest leg shortfall below the nominal leg (a longer leg gains RCS)",
+        shortfall * 1e3, laws["leg_shortfall_m"] * 1e3, "mm",
+        f"{law} (σ ∝ l⁴ of a uniformly shrunk corner); the table's leg row is a σ of a "
+        "common error of either sign, another statistic")]
+    if table:
+        row = _table_row("dihedral", leg_m, tuple(band_hz), band_points, budget_db, rpw)
+        out.append(advice_item("dihedral", "rms dihedral error", math.degrees(rms) * 60,
+                               row["limit"], "arcmin",
+                               "the tolerance table's dihedral row: σ of each "
+                               f"dihedral error at confidence {TABLE_CONFIDENCE:g} (solver)"))
+    else:
+        out.append(advice_item("dihedral", "rms dihedral error", math.degrees(rms) * 60,
+                               math.degrees(laws["dihedral_rms_rad"]) * 60, "arcmin",
+                               f"{law} (sinc⁴ main lobe of eq. 3.58 of the rms error)"))
+    flat = max(measured["flatness_m"])
+    fl = _flatness_limits(leg_m, tuple(float(f) for f in freqs), budget_db, rpw) \
+        if table else None
+    if fl is None:
+        why = ("not computed: validation.montecarlo.defect_tolerance.flatness_limits is not in "
+               "this installation") if table else \
+            "not computed (--advice-limits laws): no closed law agrees with the solver"
+        out.append(advice_item("flatness", "largest plate flatness (zone about the best-fit plane)",
+                               flat * 1e3, None, "mm", why))
+    else:
+        out.append(advice_item(
+            "flatness", "largest plate flatness (zone about the best-fit plane)", flat * 1e3,
+            fl["limit"] * 1e3, "mm", "the tolerance table's smooth-shape flatness limit "
+            f"(solver, every family shape filling the zone; confidence {TABLE_CONFIDENCE:g})",
+            limit_any_surface=fl["limit_any_surface"] * 1e3,
+            limit_random=fl["limit_random"] * 1e3, deciding_shape=fl["deciding_shape"],
+            deciding_loss_db=fl["deciding_loss_db"]))
+    out.append(advice_item(
+        "roughness", "largest plate roughness Rq", max(measured["roughness_rq_m"]) * 1e6,
+        laws["roughness_rq_m"] * 1e6, "um", f"{law} (Ruze); the table's roughness row "
+        "(random surfaces on a fine mesh) is too costly for verify: cornercal tolerance "
+        "--defects roughness"))
+    seam = max(measured["seam_gap_m"])
+    if table:
+        row = _table_row("seam", leg_m, tuple(band_hz), band_points, budget_db, rpw)
+        out.append(advice_item("seam", "largest seam gap", seam * 1e3, row["limit"], "mm",
+                               "the tolerance table's seam row (solver, worst case)"))
+    else:
+        out.append(advice_item("seam", "largest seam gap", seam * 1e3,
+                               laws["seam_gap_m"] * 1e3, "mm",
+                               f"{law} (GO aperture with the gaps cut out)"))
+    return out
+
+
+#: --drawing-tolerance keys: (measured quantity, unit of the value, allowed units -> SI).
+LENGTH_UNITS = {"mm": 1e-3, "um": 1e-6, "m": 1.0}
+ANGLE_UNITS = {"arcmin": math.radians(1.0 / 60.0), "deg": math.radians(1.0)}
+DRAWING_KEYS = {"leg": LENGTH_UNITS, "dihedral": ANGLE_UNITS, "flatness": LENGTH_UNITS,
+                "seam": LENGTH_UNITS, "roughness": LENGTH_UNITS}
+
+
+def parse_drawing_tolerances(items) -> dict:
+    """``["leg=0.5mm", "dihedral=10arcmin,flatness=0.2mm"]`` -> {key: tolerance (SI)}."""
+    out = {}
+    for item in items or []:
+        for part in str(item).split(","):
+            key, sep, text = part.strip().partition("=")
+            key = key.strip()
+            units = DRAWING_KEYS.get(key)
+            unit = next((u for u in sorted(units or {}, key=len, reverse=True)
+                         if text.strip().endswith(u)), None)
+            try:
+                value = float(text.strip()[: -len(unit)]) if unit else math.nan
+            except ValueError:
+                value = math.nan
+            if not sep or units is None or unit is None or not (math.isfinite(value)
+                                                                 and value >= 0):
+                raise InputError("--drawing-tolerance", "takes KEY=VALUE+UNIT items, KEY one "
+                                 f"of {', '.join(DRAWING_KEYS)}; lengths in mm, um or m, "
+                                 "dihedral in arcmin or deg; VALUE >= 0", part)
+            out[key] = value * units[unit]
+    return out
+
+
+def drawing_verdicts(measured: dict, leg_m: float, tolerances: dict) -> list[dict]:
+    """The dimensional check against a drawing's tolerances (both signs), apart from the RCS
+    verdict: each ``{name, value, tolerance, unit, within}`` in report units."""
+    import numpy as np
+
+    legs = np.abs(np.asarray(measured["legs_m"]) - leg_m)
+    facts = {"leg": ("largest leg deviation from the nominal (either sign)", legs.max(), 1e3,
+                     "mm"),
+             "dihedral": ("largest dihedral error |δ|",
+                          np.abs(measured["dihedral_errors_rad"]).max(), 60 * 180 / math.pi,
+                          "arcmin"),
+             "flatness": ("largest plate flatness", max(measured["flatness_m"]), 1e3, "mm"),
+             "seam": ("largest seam gap", max(measured["seam_gap_m"]), 1e3, "mm"),
+             "roughness": ("largest plate roughness Rq", max(measured["roughness_rq_m"]), 1e6,
+                           "um")}
+    out = []
+    for key, tol in tolerances.items():
+        name, value, scale, unit = facts[key]
+        out.append({"name": name, "key": key, "value": float(value) * scale,
+                    "tolerance": tol * scale, "unit": unit,
+                    "within": bool(float(value) <= tol * (1 + 1e-9) + 1e-12)})
+    return out
+
+
+def part_kind(measured: dict, target: str | None) -> str:
+    """The reflector kind the loss is referenced to: ``target`` where given (refused when the
+    plates' shapes say the other kind), else what the shapes say (refused when ambiguous)."""
+    shape = measured["plate_shape"]
+    found = shape["kind"]
+    ratios = ", ".join(f"{r:.3f}" for r in shape["area_ratios"])
+    if target is not None and found is not None and found != target:
+        raise InputError("--target", f"contradicts the part: its plates are {found} plates "
+                         f"(area / leg parallelogram = {ratios})", target)
+    if target is None and found is None:
+        raise InputError("--target", "must be given (trihedral or square-trihedral): the "
+                         f"plates' shapes are ambiguous (area / leg parallelogram = {ratios})",
+                         None)
+    return target or found
 
 
 def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget_db: float,
-                window_deg: float, band_points: int = 3, rays_per_wavelength: float = 10.0
-                ) -> dict:
+                window_deg: float, band_points: int = 3, rays_per_wavelength: float = 10.0,
+                target: str | None = None, drawing: dict | None = None,
+                advice_limits: str = "table") -> dict:
     """Measure, solve, compare: the sign-off record (SI inside, report units in the record)."""
     import numpy as np
 
     from geometry.fast_mesh import trihedral_mesh
-    from geometry.inspect import inspect_mesh
+    from geometry.inspect import inspect_mesh, to_report_units
     from geometry.io import check_size, read_model
 
     mesh = read_model(mesh_path, unit)
     check_size(mesh)
-    measured = inspect_mesh(mesh, "trihedral")
+    measured = inspect_mesh(mesh, target or "trihedral")
+    kind = part_kind(measured, target)
     lo, hi = band_hz
     freqs = np.array([0.5 * (lo + hi)]) if band_points == 1 or lo == hi else \
         np.linspace(lo, hi, band_points)
@@ -146,36 +347,29 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
     th_p, ph_p = _directions(measured["edges"], offsets)
     th_0, ph_0 = _directions(np.eye(3), offsets)
     sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength)
-    sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3), freqs, th_0, ph_0, rays_per_wavelength)
+    square = kind == "square-trihedral"
+    sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3, square=square), freqs, th_0, ph_0,
+                          rays_per_wavelength)
     loss = sig_part / sig_ref
     worst = float(loss.min())
     worst_db = 10 * math.log10(max(worst, 1e-30))
     thr = 10.0 ** (-budget_db / 10.0)
-    lim = single_defect_limits(leg_m, float(freqs.max()), budget_db)
-    legs = np.asarray(measured["legs_m"])
-    errs = np.asarray(measured["dihedral_errors_rad"])
-    rms = float(np.sqrt(np.mean(errs ** 2)))
-    crit = [
-        criterion("worst loss across the band and the incidence window", worst_db,
-                  -budget_db, "dB", worst >= thr, decisive=True),
-        criterion("largest leg deviation from the nominal leg",
-                  float(np.abs(legs - leg_m).max()) * 1e3, lim["leg_m"] * 1e3, "mm",
-                  float(np.abs(legs - leg_m).max()) <= lim["leg_m"]),
-        criterion("rms dihedral error", math.degrees(rms) * 60, math.degrees(
-            lim["dihedral_rms_rad"]) * 60, "arcmin", rms <= lim["dihedral_rms_rad"]),
-        criterion("largest plate flatness (zone about the best-fit plane)",
-                  max(measured["flatness_m"]) * 1e3, lim["flatness_m"] * 1e3, "mm",
-                  max(measured["flatness_m"]) <= lim["flatness_m"]),
-        criterion("largest plate roughness Rq", max(measured["roughness_rq_m"]) * 1e6,
-                  lim["roughness_rq_m"] * 1e6, "um",
-                  max(measured["roughness_rq_m"]) <= lim["roughness_rq_m"]),
-        criterion("largest seam gap", max(measured["seam_gap_m"]) * 1e3,
-                  lim["seam_gap_m"] * 1e3, "mm", max(measured["seam_gap_m"]) <= lim["seam_gap_m"]),
-    ]
-    from geometry.inspect import to_report_units
-
-    return {"passed": all(c["passed"] for c in crit), "worst_loss_db": worst_db,
-            "criteria": crit, "mesh": str(mesh_path), "leg_m": leg_m,
+    crit = [criterion("worst loss across the band and the incidence window", worst_db,
+                      -budget_db, "dB", worst >= thr, decisive=True)]
+    tips = advice(measured, leg_m, band_hz, freqs, band_points, budget_db,
+                  rays_per_wavelength, advice_limits)
+    draw = drawing_verdicts(measured, leg_m, drawing or {})
+    rcs_ok = crit[0]["passed"]
+    draw_ok = all(d["within"] for d in draw) if draw else None
+    return {"passed": bool(rcs_ok and draw_ok is not False), "rcs_passed": bool(rcs_ok),
+            "drawing_passed": draw_ok, "decided_by": "worst_loss",
+            "worst_loss_db": worst_db, "criteria": crit, "advice": tips, "drawing": draw,
+            "advice_limits": advice_limits,
+            "reference": {"kind": kind, "detected_kind": measured["plate_shape"]["kind"],
+                          "given_target": target, "legs_m": [leg_m] * 3,
+                          "model": f"perfect zero-thickness {kind} of the nominal leg, the "
+                                   "same directions (relative to its edges) and frequencies"},
+            "mesh": str(mesh_path), "leg_m": leg_m,
             "band_ghz": [lo / 1e9, hi / 1e9], "freqs_ghz": (freqs / 1e9).tolist(),
             "loss_budget_db": budget_db, "window_deg": window_deg,
             "rays_per_wavelength": rays_per_wavelength,
@@ -184,8 +378,9 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
             "loss_db": (10 * np.log10(np.maximum(loss, 1e-30))).tolist(),
             "measured": {k: v for k, v in to_report_units(measured).items()
                          if k not in ("edges",)},
-            "limits_basis": "each limit: that defect alone spends the whole budget at the top "
-                            "of the band (closed laws, no solver); the worst loss decides"}
+            "limits_basis": "the verdict is the worst loss against the budget alone; the "
+                            "measured defects are advice, each beside the limit named in its "
+                            "basis"}
 
 
 def _figure(record: dict, path: Path) -> None:
@@ -227,6 +422,15 @@ def write_report(record: dict, out: Path) -> None:
             f"<tr class='{'pass' if c['passed'] else 'fail'}'><td>{html.escape(c['name'])}</td>"
             f"<td>{c['value']:.4g}</td><td>{c['limit']:.4g}</td><td>{c['unit']}</td>"
             f"<td>{'PASS' if c['passed'] else 'FAIL'}</td></tr>" for c in record["criteria"])
+        rows += "".join(
+            f"<tr class='{'pass' if d['within'] else 'fail'}'><td>drawing: "
+            f"{html.escape(d['name'])}</td><td>{d['value']:.4g}</td><td>{d['tolerance']:.4g}"
+            f"</td><td>{d['unit']}</td><td>{'PASS' if d['within'] else 'FAIL'}</td></tr>"
+            for d in record["drawing"])
+        tips = "".join(
+            f"<tr><td>{html.escape(a['name'])}</td><td>{a['value']:.4g}</td><td>"
+            f"{'—' if a['limit'] is None else format(a['limit'], '.4g')}</td><td>{a['unit']}"
+            f"</td><td>{html.escape(a['basis'])}</td></tr>" for a in record["advice"])
         meas = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(json.dumps(v))}</td></tr>"
                        for k, v in record["measured"].items())
         verdict = "PASSED" if record["passed"] else "FAILED"
@@ -241,7 +445,10 @@ GHz, loss budget {record['loss_budget_db']:g} dB, window ±{record['window_deg']
 measured boresight; worst loss {record['worst_loss_db']:.2f} dB. {html.escape(
             record['limits_basis'])}.</p>
 <table><tr><th>criterion</th><th>measured</th><th>limit</th><th>unit</th><th></th></tr>
-{rows}</table><h2>Loss against the perfect reflector</h2><img src="loss.png" alt="loss">
+{rows}</table><h2>Advice (not part of the verdict)</h2>
+<table><tr><th>defect</th><th>measured</th><th>limit</th><th>unit</th><th>basis</th></tr>
+{tips}</table><h2>Loss against the perfect {html.escape(record['reference']['kind'])}</h2>
+<img src="loss.png" alt="loss">
 <h2>Measured</h2><table>{meas}</table></body></html>"""
         (tmp / "index.html").write_text(page, encoding="utf-8")
         (tmp / "signoff.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
@@ -260,24 +467,41 @@ def verify(
     leg: Annotated[float, typer.Option("--leg", help="Nominal leg length in m.")],
     unit: Annotated[str | None, typer.Option(
         "--unit", help="Length unit of STL/PLY/OBJ numbers (STEP carries its own).")] = None,
+    target: Annotated[str | None, typer.Option(
+        "--target", help="trihedral | square-trihedral: the part's kind, whose perfect "
+                         "reflector the loss is referenced to (default: read from the plates' "
+                         "shapes; refused when it contradicts them).")] = None,
     band: Annotated[str, typer.Option("--band", help="Radar band LO-HI in GHz.")] = "76-77",
     loss_budget_db: Annotated[float, typer.Option(
-        "--loss-budget-db", help="Largest allowed RCS loss in dB (> 0).")] = 1.0,
+        "--loss-budget-db", help="Largest allowed RCS loss in dB (> 0): the verdict.")] = 1.0,
     window_deg: Annotated[float, typer.Option(
         "--window-deg", help="Incidence window around boresight, degrees (0 = boresight).")] = 5.0,
     band_points: Annotated[int, typer.Option(
         "--band-points", help="Frequencies across the band, edges included.")] = 3,
     rays_per_wavelength: Annotated[float, typer.Option(
         "--rays-per-wavelength", help="Solver ray density.")] = 10.0,
+    drawing_tolerance: Annotated[list[str] | None, typer.Option(
+        "--drawing-tolerance", help="A drawing's dimensional tolerance, KEY=VALUE+UNIT "
+                                    "(repeatable or comma list; keys leg, dihedral, flatness, "
+                                    "seam, roughness; e.g. leg=0.5mm,dihedral=10arcmin): a "
+                                    "verdict of its own beside the RCS one; outside it "
+                                    "also exits 1.")] = None,
+    advice_limits: Annotated[str, typer.Option(
+        "--advice-limits", help="table: the advice limits of flatness, seam and dihedral "
+                                "errors are the tolerance table's (solver, about a minute); "
+                                "laws: closed laws only, each labelled.")] = "table",
     as_json: Annotated[bool, typer.Option("--json", help="Print the sign-off as JSON.")] = False,
     report: Annotated[Path | None, typer.Option(
         "--report", help="Write a one-page HTML sign-off into this folder.")] = None,
 ) -> None:
-    """Sign-off of a part: measure it, solve its RCS over band and window, PASS/FAIL."""
+    """Sign-off of a part: measure it, solve its RCS over band and window; PASS/FAIL by the
+    worst loss against the budget (exit 0/1), the measured defects as advice."""
     from reports.commands.tolerance_cmd import parse_band
 
     if not (math.isfinite(leg) and 0.005 <= leg <= 2.0):
         raise InputError("--leg", "must be a nominal leg within [0.005, 2] m", leg)
+    if target is not None and target not in ("trihedral", "square-trihedral"):
+        raise InputError("--target", "must be trihedral or square-trihedral", target)
     band_hz = parse_band(band)
     if not (math.isfinite(loss_budget_db) and loss_budget_db > 0):
         raise InputError("--loss-budget-db", "must be a loss budget > 0 dB", loss_budget_db)
@@ -287,23 +511,39 @@ def verify(
         raise InputError("--band-points", "must be a whole number in [1, 16]", band_points)
     if not (math.isfinite(rays_per_wavelength) and 0 < rays_per_wavelength <= 200):
         raise InputError("--rays-per-wavelength", "must be in (0, 200]", rays_per_wavelength)
+    if advice_limits not in ADVICE_MODES:
+        raise InputError("--advice-limits", f"must be one of {', '.join(ADVICE_MODES)}",
+                         advice_limits)
+    drawing = parse_drawing_tolerances(drawing_tolerance)
     if report is not None:
         from reports.atomic import check_out_dir
 
         check_out_dir(report, "--report")
     record = verify_part(mesh, unit, leg, band_hz, loss_budget_db, window_deg, band_points,
-                         rays_per_wavelength)
+                         rays_per_wavelength, target, drawing, advice_limits)
     if report is not None:
         write_report(record, report)
         typer.echo(f"wrote {report}/index.html", err=True)
     if as_json:
         typer.echo(json.dumps(record))
     else:
-        for c in record["criteria"]:
-            typer.echo(f"{'PASS' if c['passed'] else 'FAIL'}  {c['name']}: {c['value']:.4g} "
-                       f"{c['unit']} (limit {c['limit']:.4g} {c['unit']})")
+        c = record["criteria"][0]
+        typer.echo(f"{'PASS' if c['passed'] else 'FAIL'}  {c['name']}: {c['value']:.4g} "
+                   f"{c['unit']} (limit {c['limit']:.4g} {c['unit']}; reference: perfect "
+                   f"{record['reference']['kind']})")
+        for a in record["advice"]:
+            lim = "no limit" if a["limit"] is None else \
+                f"{'within' if a['within'] else 'beyond'} {a['limit']:.4g} {a['unit']}"
+            typer.echo(f"advice  {a['name']}: {a['value']:.4g} {a['unit']} ({lim}; "
+                       f"{a['basis']})")
+        for d in record["drawing"]:
+            typer.echo(f"{'PASS' if d['within'] else 'FAIL'}  drawing: {d['name']}: "
+                       f"{d['value']:.4g} {d['unit']} (tolerance {d['tolerance']:.4g} "
+                       f"{d['unit']})")
+        draw = "" if record["drawing_passed"] is None else \
+            f"; drawing {'PASSED' if record['drawing_passed'] else 'FAILED'}"
         typer.echo(f"{'PASSED' if record['passed'] else 'FAILED'}: worst loss "
-                   f"{record['worst_loss_db']:.2f} dB (budget {loss_budget_db:g} dB)")
+                   f"{record['worst_loss_db']:.2f} dB (budget {loss_budget_db:g} dB){draw}")
     if not record["passed"]:
         raise typer.Exit(1)
 
