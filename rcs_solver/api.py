@@ -256,8 +256,11 @@ class Solution:
                             self.orders, self.n_rays, attrs)
 
     def records(self) -> list[dict]:
+        """The JSON records, each saying which engine ran (``"method"``: rays or beams)."""
         sigma = np.abs(total_amplitude(self.s_order, self.orders)) ** 2
-        return records_from_arrays(self.freq_hz, self.theta_rad, self.phi_rad, sigma)
+        method = self.attrs.get("method")
+        return [{**rec, "method": method}
+                for rec in records_from_arrays(self.freq_hz, self.theta_rad, self.phi_rad, sigma)]
 
 
 def solve(mesh: trimesh.Trimesh | TargetScene, freq_hz, theta_rad, phi_rad, *,
@@ -373,8 +376,10 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
 
     attrs = {
         "title": "cornercal PO-SBR monostatic RCS",
-        "method": "shooting and bouncing rays with physical-optics re-radiation at every hit "
-                  "(Ling, Chou & Lee 1989), exact footprint integral, shadow rays",
+        "method": "rays",
+        "method_description": "shooting and bouncing rays with physical-optics re-radiation at "
+                              "every hit (Ling, Chou & Lee 1989), exact footprint integral, "
+                              "shadow rays",
         "package_version": None,  # filled in by Solution.dataset()
         "git_commit": None,
         "mitsuba_variant": chosen,
@@ -397,6 +402,121 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
         attrs[f"target_{key}"] = value if isinstance(value, str | int | float) else str(value)
     n_rays = plan.n_rays.reshape(len(theta), len(phi))
     return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+
+
+#: The engines a caller may ask for (``--method``); ``auto`` picks one per target.
+METHODS = ("rays", "beams", "auto")
+DEFAULT_METHOD = "auto"
+
+
+def validate_method(method) -> str:
+    """``rays``, ``beams`` or ``auto`` (the ``--method`` option)."""
+    if method not in METHODS:
+        raise InputError("--method", f"must be one of {', '.join(METHODS)}", method)
+    return str(method)
+
+
+#: Relative grid of :func:`distinct_planes_bound` (far coarser than the 1e-9 coplanarity
+#: tolerance of :mod:`rcs_solver.beams_faces`, so one plane is never split by rounding noise).
+PLANE_KEY_REL = 1e-6
+#: One plane's triangles can fall into at most 2⁴ cells of that grid (3 normal components and
+#: the offset each on either side of a cell boundary), twice more for the sign of n̂ where n̂ is
+#: nearly perpendicular to the reference vector: so more than 32 × the part limit of cells
+#: proves more planes than parts allowed.
+PLANE_KEY_SLACK = 32
+
+
+def distinct_planes_bound(vertices_m: np.ndarray, faces: np.ndarray) -> int:
+    """Number of distinct (n̂, n̂·x) cells, on a grid of :data:`PLANE_KEY_REL`, that the
+    triangles' planes fall in: at most :data:`PLANE_KEY_SLACK` × the number of planes, and at
+    least the number of planes at 1e-6 resolution. A cheap screen (one ``np.unique``) before
+    the exact merge of :func:`rcs_solver.beams_faces.planar_parts`, which costs seconds on a
+    curved mesh of 10⁴ triangles."""
+    tri = np.asarray(vertices_m, float)[np.asarray(faces)]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n *= np.where(n @ np.array([1.0, math.pi / 10.0, math.e / 100.0]) < 0, -1.0, 1.0)[:, None]
+    size = max(float(np.ptp(tri.reshape(-1, 3), axis=0).max()), 1e-300)
+    h = np.einsum("ij,ij->i", n, tri[:, 0]) / size
+    keys = np.round(np.column_stack([n, h]) / PLANE_KEY_REL).astype(np.int64)
+    return int(len(np.unique(keys, axis=0)))
+
+
+def beam_parts(mesh, free_form: bool = False):
+    """``(parts, None)`` when the exact beam engine (:mod:`rcs_solver.beams`) applies to
+    ``mesh``, else ``(None, reason)``: why not, one phrase.
+
+    It applies to a mesh (vertices in m, not a prebuilt :class:`TargetScene`) whose triangles
+    merge into at most :data:`rcs_solver.beams.MAX_PARTS` convex flat plate parts
+    (:func:`rcs_solver.beams_faces.planar_parts`) and that stands for no free-form surface:
+    ``free_form`` is the caller's word that the facets only approximate a curved one (plate
+    bow, flatness zone, roughness), for which the ray engine's faceted model is the one meant.
+    A sphere or any curved mesh has one part per triangle and fails the part count.
+    """
+    if free_form:
+        return None, ("does not apply to a free-form surface (bow, flatness, roughness): its "
+                      "facets only approximate the curved plates")
+    if isinstance(mesh, TargetScene):
+        return None, "needs the target's mesh, not a prebuilt ray-tracing scene"
+    from rcs_solver.beams import MAX_PARTS
+    from rcs_solver.beams_faces import planar_parts
+    from rcs_solver.scene import check_mesh
+
+    vertices, faces = check_mesh(mesh)
+    planes = distinct_planes_bound(vertices, faces)
+    if planes > PLANE_KEY_SLACK * MAX_PARTS:  # clearly curved: spare planar_parts' cost
+        return None, (f"takes at most {MAX_PARTS} flat convex plate parts and this target's "
+                      f"{len(faces)} triangles lie in about {planes} planes: a curved surface "
+                      "has one per triangle")
+    parts = planar_parts(vertices, faces)
+    if parts.n_parts > MAX_PARTS:
+        return None, (f"takes at most {MAX_PARTS} flat convex plate parts and this target has "
+                      f"{parts.n_parts} (in {parts.n_faces} planar faces): a curved surface "
+                      "has one per triangle")
+    return parts, None
+
+
+def resolve_method(mesh, method: str = DEFAULT_METHOD, free_form: bool = False):
+    """``(engine, parts)``: the engine that solves ``mesh`` under ``method`` ("rays" or
+    "beams") and, for beams, the planar parts it traces (else None).
+
+    ``auto``: beams where :func:`beam_parts` says it applies, rays otherwise; ``beams`` on a
+    target it does not apply to is refused (:class:`InputError` naming ``--method`` and why).
+    """
+    method = validate_method(method)
+    if method == "rays":
+        return "rays", None
+    parts, reason = beam_parts(mesh, free_form)
+    if parts is not None:
+        return "beams", parts
+    if method == "beams":
+        raise InputError("--method", f"beams {reason}; use --method rays or auto", "beams")
+    return "rays", None
+
+
+def solve_method(mesh, freq_hz, theta_rad, phi_rad, *, method: str = DEFAULT_METHOD,
+                 free_form: bool = False,
+                 rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
+                 max_bounces: int = DEFAULT_MAX_BOUNCES, orders: Sequence[int] | None = None,
+                 variant: str | None = None, max_rays_per_batch: int | None = None,
+                 target_attrs: dict | None = None, stats: dict | None = None,
+                 threads: int | None = None) -> Solution:
+    """The :class:`Solution` of the engine ``method`` picks (:func:`resolve_method`):
+    :func:`rcs_solver.beams.solve_beams` (exact, flat plates; ``rays_per_wavelength``,
+    ``variant`` and ``max_rays_per_batch`` do not apply and are ignored) or
+    :func:`solve_arrays` (``threads`` is then ignored: Dr.Jit has its own). Either way
+    ``attrs["method"]`` names the engine that ran."""
+    engine, parts = resolve_method(mesh, method, free_form)
+    if engine == "beams":
+        from rcs_solver.beams import solve_beams
+
+        return solve_beams(mesh, freq_hz, theta_rad, phi_rad, max_bounces=max_bounces,
+                           orders=orders, target_attrs=target_attrs, stats=stats, parts=parts,
+                           threads=threads)
+    return solve_arrays(mesh, freq_hz, theta_rad, phi_rad,
+                        rays_per_wavelength=rays_per_wavelength, max_bounces=max_bounces,
+                        orders=orders, variant=variant, max_rays_per_batch=max_rays_per_batch,
+                        target_attrs=target_attrs, stats=stats)
 
 
 def solve_deg(mesh, freq_hz, theta_deg, phi_deg, **kwargs) -> xr.Dataset:

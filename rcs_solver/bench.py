@@ -16,6 +16,10 @@ Definitions (all wall-clock, after a warm-up call so that kernel compilation is 
   its definition: solver hits/s over ``raw_casts_per_s``.
 * ``pattern_8281_s``: θ and φ each 0..90° in 1° steps (8281 directions), l = 0.1 m, 77 GHz,
   10 rays/λ.
+* ``pattern_8281_beams_s``: the same pattern by the exact beam engine
+  (:func:`rcs_solver.beams.solve_beams`, the default ``--method auto`` of a flat-plate target),
+  in the same run, after one small warm-up solve; ``pattern_beams``: its beam pieces, threads
+  and the speed-up over the rays (``pattern_8281_s`` / ``pattern_8281_beams_s``).
 * ``scaling``: one record per run, ``{"kind": "leg" | "directions", "leg_m", "n_directions",
   "rays", "hits", "seconds"}``: l from 0.05 to 0.4 m on a fixed 5 × 5 direction grid, and
   1 to 1024 directions at l = 0.1 m.
@@ -25,12 +29,15 @@ The cases of issue 12 (VV+HH and the cross-polar channels: the full scattering m
 :data:`REPEATS` runs:
 
 * ``cli_help_s``, ``cli_single_s``, ``cli_cut91_s``: whole commands in fresh subprocesses
-  (``cornercal --help``; ``cornercal rcs --json`` at boresight, l = 0.1 m; the same with
-  ``--theta-deg 0:90:1``): start-up, imports, the first solve of a process, the JSON;
+  (``cornercal --help``; ``cornercal rcs --json --method rays`` at boresight, l = 0.1 m; the
+  same with ``--theta-deg 0:90:1``): start-up, imports, the first solve of a process, the JSON
+  (pinned to the rays, the engine these figures have always timed; ``auto`` now picks the
+  beams for this target);
 * ``inprocess_cut91_s``: the 91-direction cut of the l = 0.1 m trihedral (3 triangles) by
   :func:`rcs_solver.api.solve_arrays` in this process, warm; ``mesh5k_cut91_s``: the same
   trihedral as a 5,043-triangle binary STL (each plate cut into 41² triangles) read with
-  :func:`geometry.io.read_model`; ``leg03_cut91_s``: l = 0.3 m;
+  :func:`geometry.io.read_model`; ``leg03_cut91_s``: l = 0.3 m; ``cut91_beams_s``: the
+  l = 0.1 m cut by :func:`rcs_solver.beams.solve_beams`, warm, median of the same repeats;
 * ``profile_split``: where the l = 0.1 m cut spends its time. ``stages_s``: seconds per stage
   (:data:`rcs_solver.tracer.PROFILE_STAGES` plus the host's planning and finishing), each stage
   evaluated on its own, so the parts add up to more than a normal (fused) solve; and the
@@ -136,6 +143,30 @@ def cut91_seconds(mesh, repeats: int = REPEATS, quick: bool = False) -> dict:
     seconds = _median_seconds(lambda: solve_arrays(scene, REF_FREQ_HZ, theta, phi), repeats)
     return {"seconds": seconds, "n_faces": scene.n_faces, "rays": stats["rays"],
             "hits": stats["hits"]}
+
+
+def cut91_beams_seconds(mesh, repeats: int = REPEATS, quick: bool = False) -> dict:
+    """Warm in-process time of the 91-direction cut by the beam engine (no compilation: the
+    warm-up call only pays for first-use imports and allocations)."""
+    from rcs_solver.beams import solve_beams
+
+    theta = np.radians(np.linspace(0.0, 90.0, 7 if quick else 91))
+    phi = np.radians([45.0])
+    stats: dict = {}
+    solve_beams(mesh, REF_FREQ_HZ, theta, phi, stats=stats)  # warm-up
+    seconds = _median_seconds(lambda: solve_beams(mesh, REF_FREQ_HZ, theta, phi), repeats)
+    return {"seconds": seconds, "pieces": stats["pieces"]}
+
+
+def timed_beams(mesh, theta_rad, phi_rad, freq_hz=REF_FREQ_HZ) -> dict:
+    """One timed :func:`rcs_solver.beams.solve_beams` call; its counters and seconds."""
+    from rcs_solver.beams import solve_beams
+
+    stats: dict = {}
+    t0 = time.perf_counter()
+    solve_beams(mesh, freq_hz, theta_rad, phi_rad, stats=stats)
+    stats["seconds"] = time.perf_counter() - t0
+    return stats
 
 
 def profile_split(mesh, quick: bool = False) -> dict:
@@ -301,6 +332,14 @@ def run_benchmark(quick: bool = False, variant: str | None = None,
         record["pattern"] = {"n_directions": n_pat * n_pat, "rays": pat["rays"],
                              "hits": pat["hits"], "seconds": pat["seconds"],
                              "hits_per_s": pat["hits"] / pat["seconds"]}
+        timed_beams(_trihedral(leg), deg[:2], deg[:2])  # warm-up (first-use imports)
+        beams = timed_beams(_trihedral(leg), deg, deg)
+        record["pattern_8281_beams_s"] = None if quick else beams["seconds"]
+        if quick:
+            record["pattern_quick_beams_s"] = beams["seconds"]
+        record["pattern_beams"] = {"n_directions": n_pat * n_pat, "pieces": beams["pieces"],
+                                   "threads": beams["threads"], "seconds": beams["seconds"],
+                                   "speedup_vs_rays": pat["seconds"] / beams["seconds"]}
     scaling = []
     legs = (0.02, 0.04) if quick else (0.05, 0.1, 0.2, 0.4)
     grid5 = _grid(5)
@@ -329,10 +368,11 @@ def cli_figures(quick: bool = False) -> dict:
     return {
         "load_before": load_before,
         "cli_help_s": cli_seconds(["--help"], repeats),
-        "cli_single_s": cli_seconds(["rcs", "--json", "--leg", str(leg)], repeats),
-        "cli_cut91_s": cli_seconds(["rcs", "--json", "--leg", str(leg), "--theta-deg",
-                                    "0:90:15" if quick else "0:90:1", "--phi-deg", "45"],
-                                   repeats),
+        "cli_single_s": cli_seconds(["rcs", "--json", "--method", "rays", "--leg", str(leg)],
+                                    repeats),
+        "cli_cut91_s": cli_seconds(["rcs", "--json", "--method", "rays", "--leg", str(leg),
+                                    "--theta-deg", "0:90:15" if quick else "0:90:1",
+                                    "--phi-deg", "45"], repeats),
     }
 
 
@@ -348,6 +388,7 @@ def issue12_figures(cli: dict, quick: bool = False) -> dict:
     out = dict(cli)
     ref = cut91_seconds(_trihedral(leg), repeats, quick)
     out["inprocess_cut91_s"] = ref["seconds"]
+    out["cut91_beams_s"] = cut91_beams_seconds(_trihedral(leg), repeats, quick)["seconds"]
     with tempfile.TemporaryDirectory(prefix="cornercal-bench-") as tmp:
         import trimesh
 

@@ -147,15 +147,19 @@ def test_batch_builds_each_scene_once_and_takes_command_line_defaults(capsys, tm
     batch = tmp_path / "r.jsonl"
     batch.write_text('{"theta_deg": 54.7356}\n{"theta_deg": "50,60"}\n'
                      '{"leg": 0.04, "theta_deg": 54.7356}\n')
-    code, out, err = run_cli(capsys, "rcs", "--leg", "0.05", "--batch", str(batch))
+    # the ray engine's scene cache is what is counted: pinned to --method rays (issue 21)
+    code, out, err = run_cli(capsys, "rcs", "--method", "rays", "--leg", "0.05", "--batch",
+                             str(batch))
     assert code == 0, err
     answers = [answer_of(line) for line in out.strip().splitlines()]
     assert len(answers) == 3 and len(built) == 2  # l = 0.05 m once, l = 0.04 m once
     assert "3 requests, 0 errors" in err
     assert_same_records(answers[1]["records"],
-                        single(capsys, "--leg", "0.05", "--theta-deg", "50,60"))
+                        single(capsys, "--method", "rays", "--leg", "0.05", "--theta-deg",
+                               "50,60"))
     assert_same_records(answers[2]["records"],
-                        single(capsys, "--leg", "0.04", "--theta-deg", "54.7356"))
+                        single(capsys, "--method", "rays", "--leg", "0.04", "--theta-deg",
+                               "54.7356"))
 
 
 def test_batch_from_stdin_and_missing_file(capsys, monkeypatch, tmp_path):

@@ -45,7 +45,8 @@ def test_help_loads_nothing_heavy():
 
 
 def test_rcs_json_loads_only_the_solver():
-    loaded = imported_after(run_main("rcs", "--json", "--leg", "0.03"))
+    # the ray engine's imports: pinned to --method rays (auto runs the beams here, issue 21)
+    loaded = imported_after(run_main("rcs", "--json", "--method", "rays", "--leg", "0.03"))
     assert {"mitsuba", "drjit"} <= loaded
     assert not loaded & set(NOT_FOR_RCS), loaded & set(NOT_FOR_RCS)
 

@@ -7,7 +7,9 @@ builds the scene once (the solver's per-process scene cache) and solves its rows
 the in-process code (:func:`reports.commands.rcs_cmd._solve`). The blocks are joined along θ
 in order; every direction is solved independently, so the pattern equals the in-process one
 (to the solver's float round-off). Counters (``solve_seconds``, ``rays_total``,
-``hits_total``) are summed over the blocks.
+``hits_total``, ``beam_pieces_total``) are summed over the blocks. ``--method auto`` is
+resolved once before the tasks are sent (:func:`reports.commands.rcs_cmd.resolved_method`), so
+every block runs the same engine and the dataset's ``method`` names it.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 DIRECTIONS_PER_TASK = 512
-SUMMED_ATTRS = ("solve_seconds", "rays_total", "hits_total")
+SUMMED_ATTRS = ("solve_seconds", "rays_total", "hits_total", "beam_pieces_total")
 
 
 def _theta_text(values_deg) -> str:
@@ -24,7 +26,12 @@ def _theta_text(values_deg) -> str:
 
 def check_options(options: dict) -> None:
     """Every check the in-process command makes before meshing, and the target's own."""
-    from rcs_solver.api import validate_angles, validate_frequencies, validate_settings
+    from rcs_solver.api import (
+        validate_angles,
+        validate_frequencies,
+        validate_method,
+        validate_settings,
+    )
     from reports.commands.rcs_cmd import parse_orders, parse_values
     from reports.commands.target_options import target_from_options
 
@@ -33,6 +40,7 @@ def check_options(options: dict) -> None:
                     np.radians(parse_values("--phi-deg", options["phi_deg"])))
     validate_settings(options["rays_per_wavelength"], options["bounces"],
                       parse_orders(options["orders"]))
+    validate_method(options.get("method", "auto"))
     target_from_options(*(options[k] for k in ("target", "leg", "legs", "skew_deg",
                                                 "thickness", "pose_deg", "size", "fold_deg",
                                                 "radius", "mesh", "unit")))

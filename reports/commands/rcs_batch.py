@@ -9,6 +9,7 @@ whose values are what the command line takes::
      "orders": "3"}
     # a comment line; blank lines are allowed too
     {"mesh": "reflector.stl", "unit": "mm", "theta_deg": 54.7356}
+    {"target": "sphere", "method": "rays"}
 
 Numbers may be written as JSON numbers or strings, a list stands for a comma list
 (``"legs": [0.1, 0.1, 0.1]``), ``null`` for "not given". Every line goes through the same
@@ -18,7 +19,8 @@ A relative ``mesh`` path in a request is found in the batch file's folder (stdin
 folder); a missing one is refused saying where it was looked for.
 
 Output: one line per request, in order: what ``rcs --json`` prints for it (a list of
-records), each record carrying ``"line"``, the request's line number in the input; or
+records, each with ``"method"``: the engine that ran, rays or beams, as ``--method`` (default
+auto) chose it), each record carrying ``"line"``, the request's line number in the input; or
 ``{"line": N, "error": "line N: ..."}`` naming the bad option, and the batch goes on with the
 next line. So output line k answers the input line its ``"line"`` names. Blank lines and lines
 starting with ``#`` are no request (no answer). ``rcs --batch FILE --echo`` adds
@@ -26,9 +28,10 @@ starting with ``#`` are no request (no answer). ``rcs --batch FILE --echo`` adds
 text when it is no JSON). Each line is flushed as soon as it is solved, so
 an interrupted batch keeps what it printed; stderr gets a running count on a terminal and a
 summary line at the end. Exit code: 0 when every request succeeded, 2 when one
-was refused as bad input, 3 when one failed inside (an internal error). Scenes are cached per target (parameters;
-or mesh file, unit, size and modification time) and Dr.Jit reuses its compiled kernels, so
-only the first request of a kind pays for meshing and compilation.
+was refused as bad input, 3 when one failed inside (an internal error). Scenes are cached per
+target (parameters; or mesh file, unit, size and modification time) and Dr.Jit reuses its
+compiled kernels, so only the first request of a kind pays for meshing and compilation; the
+beam engine's planar parts are cached the same way (:data:`reports.commands.rcs_cmd._PLANS`).
 """
 
 from __future__ import annotations
@@ -165,7 +168,7 @@ def _resolve_mesh(request, folder: Path):
 
 def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], list],
               ctx=None, echo: bool = False) -> int:
-    """Answer every request of ``path`` (``-`` = stdin); returns the exit code (0, 2 or 1).
+    """Answer every request of ``path`` (``-`` = stdin); returns the exit code (0, 2 or 3).
 
     ``command``: the ``rcs`` function (its options define the keys); ``solve_line``: converted
     options -> the records ``rcs --json`` prints; ``ctx``: the Typer context of the ``rcs``

@@ -69,13 +69,20 @@ PhiOpt = Annotated[str, typer.Option(
     "--phi-deg", help="φ from +x: bare numbers in degrees, or with a unit (deg, rad, mrad, "
                       "arcmin): value, comma list or START:STOP:STEP.")]
 RpwOpt = Annotated[float, typer.Option(
-    "--rays-per-wavelength", help="Ray-tube density per wavelength at the highest frequency.")]
+    "--rays-per-wavelength", help="Ray-tube density per wavelength at the highest frequency "
+                                  "(rays only: ignored when beams run, which have no ray "
+                                  "grid).")]
+MethodOpt = Annotated[str, typer.Option(
+    "--method", help="Engine: rays (shooting and bouncing rays, any mesh), beams (exact "
+                     "polygon beams: flat-plate targets of at most 64 convex plate parts, no "
+                     "bow, flatness or roughness) or auto (beams where they apply, else "
+                     "rays). The JSON records and the dataset's 'method' say which ran.")]
 BouncesOpt = Annotated[int, typer.Option("--bounces", help="Most reflections followed per ray.")]
 OrdersOpt = Annotated[str | None, typer.Option(
     "--orders", help="Keep only these bounce orders, e.g. 3 or 2,3 (4 = four or more).")]
 VariantOpt = Annotated[str | None, typer.Option(
-    "--variant", help="Mitsuba variant (default: $CORNERCAL_VARIANT, else CUDA if a GPU works, "
-                      "else LLVM).")]
+    "--variant", help="Mitsuba variant of the rays (default: $CORNERCAL_VARIANT, else CUDA if "
+                      "a GPU works, else LLVM); the beams need none.")]
 
 
 #: The unit of each value-list option's bare numbers (reports.commands.quantities).
@@ -156,13 +163,79 @@ def _solver_mesh(choice):
     return choice.mesh()
 
 
+#: Beam-engine plans of the targets seen in this process (``rcs --batch``), by target key.
+_PLANS: dict = {}
+MAX_PLANS = 8
+
+
+def _target_key(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
+                unit, defects=None):
+    """(key, choice): the cache key of the target the options describe (None: not cached) and,
+    unless the key names a mesh file, its validated :class:`TargetChoice`."""
+    from reports.commands.target_options import TARGETS
+
+    if (mesh is not None and defects is None and target in TARGETS and unit is not None
+            and Path(mesh).is_file()):
+        st = Path(mesh).stat()
+        return ("mesh", str(Path(mesh).resolve()), unit, st.st_size, st.st_mtime_ns,
+                target), None
+    choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
+                                 fold_deg, radius, mesh, unit, defects=defects)
+    if choice.target is None:  # a mesh read without a declared unit (STEP carries its own)
+        return None, choice
+    return ("target", choice.kind, repr(choice.target), choice.source, repr(defects)), choice
+
+
+def _free_form(defects) -> bool:
+    """Whether the plate defects make the plates curved (bow, flatness zone, roughness; a seam
+    gap only trims them flat)."""
+    return defects is not None and (any(h != 0 for h in defects.bow_m)
+                                    or defects.flatness_m != 0 or defects.roughness_rq_m != 0)
+
+
+def _beam_plan(method, target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg,
+               radius, mesh, unit, defects=None):
+    """``None`` when ``method`` ("beams" or "auto") falls to the rays, else (mesh, planar
+    parts, bounding radius in m, provenance attrs) for :func:`rcs_solver.beams.solve_beams`;
+    cached per target. ``--method beams`` on a target beams do not apply to: InputError."""
+    import numpy as np
+
+    from rcs_solver.api import beam_parts
+    from rcs_solver.scene import bounding_sphere
+
+    key, choice = _target_key(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg,
+                              radius, mesh, unit, defects)
+    plan = _PLANS.get(key) if key is not None else None
+    if plan is None:
+        if choice is None:
+            choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg,
+                                         size, fold_deg, radius, mesh, unit, defects=defects)
+        solver_mesh = _solver_mesh(choice)
+        parts, reason = beam_parts(solver_mesh, _free_form(defects))
+        attrs = {"kind": choice.kind, "source": choice.source}
+        if choice.target is not None:
+            attrs["spec"] = repr(choice.target)
+        radius_m = bounding_sphere(np.asarray(solver_mesh.vertices, float))[1] \
+            if parts is not None else None
+        plan = (solver_mesh, parts, reason, radius_m, attrs)
+        if key is not None:
+            if len(_PLANS) >= MAX_PLANS:
+                _PLANS.pop(next(iter(_PLANS)))
+            _PLANS[key] = plan
+    solver_mesh, parts, reason, radius_m, attrs = plan
+    if parts is None:
+        if method == "beams":
+            raise InputError("--method", f"beams {reason}; use --method rays or auto", "beams")
+        return None
+    return solver_mesh, parts, radius_m, attrs
+
+
 def _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                   mesh, unit, chosen_variant: str, defects=None):
     """(scene, provenance attrs) of the target the options describe, from the process's cache
     when the same target (parameters; or file, unit, size and modification time) was solved
     before under the same variant."""
     from rcs_solver.scene import build_scene
-    from reports.commands.target_options import TARGETS
 
     def build(choice):
         attrs = {"kind": choice.kind, "source": choice.source}
@@ -170,26 +243,23 @@ def _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_d
             attrs["spec"] = repr(choice.target)
         return build_scene(_solver_mesh(choice)), attrs
 
-    if (mesh is not None and defects is None and target in TARGETS and unit is not None
-            and Path(mesh).is_file()):
-        st = Path(mesh).stat()
-        key = ("mesh", str(Path(mesh).resolve()), unit, st.st_size, st.st_mtime_ns, target)
+    key, choice = _target_key(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg,
+                              radius, mesh, unit, defects)
+    if key is None:
+        return build(choice)
+    if choice is None:  # a mesh file: read only when its scene is not cached
         return _scene_cache().get(key, chosen_variant, lambda: build(target_from_options(
             target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
             unit)))
-    choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
-                                 fold_deg, radius, mesh, unit, defects=defects)
-    key = ("target", choice.kind, repr(choice.target), choice.source, repr(defects))
-    if choice.target is None:  # a mesh read without a declared unit (STEP carries its own)
-        return build(choice)
     return _scene_cache().get(key, chosen_variant, lambda: build(choice))
 
 
 def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
               unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-              defects=None):
-    """Parse and check every option (before any meshing), then solve: a
-    :class:`rcs_solver.api.Solution` (numpy, no xarray)."""
+              defects=None, method="auto"):
+    """Parse and check every option (before any meshing), then solve with the engine
+    ``method`` picks (:func:`rcs_solver.api.resolve_method`'s rule; beams need neither Mitsuba
+    nor a scene): a :class:`rcs_solver.api.Solution` (numpy, no xarray)."""
     import numpy as np
 
     from rcs_solver import variant as variant_mod
@@ -197,6 +267,7 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
         solve_arrays,
         validate_angles,
         validate_frequencies,
+        validate_method,
         validate_settings,
     )
 
@@ -205,6 +276,19 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
                                          np.radians(parse_values("--phi-deg", phi_deg)))
     order_list = parse_orders(orders)
     validate_settings(rays_per_wavelength, bounces, order_list)  # fail before meshing
+    method = validate_method(method)
+    plan = None if method == "rays" else _beam_plan(
+        method, target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
+        unit, defects=defects)
+    if plan is not None:
+        from rcs_solver.beams import solve_beams
+
+        solver_mesh, parts, radius_m, attrs = plan
+        check_electrical_size(radius_m, freq_hz, freq)
+        if defects is not None:
+            attrs = {**attrs, "defects": json.dumps(defects.as_dict())}
+        return solve_beams(solver_mesh, freq_hz, theta_rad, phi_rad, max_bounces=bounces,
+                           orders=order_list, target_attrs=attrs, parts=parts)
     chosen = variant_mod.select_variant(variant)
     scene, attrs = _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                  fold_deg, radius, mesh, unit, chosen, defects=defects)
@@ -218,11 +302,27 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
 
 def _solve(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh, unit,
            freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-           defects=None):
+           defects=None, method="auto"):
     """:func:`_solution` as the xarray Dataset of :func:`rcs_solver.api.solve`."""
     return _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                      mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
-                     variant, defects=defects).dataset()
+                     variant, defects=defects, method=method).dataset()
+
+
+def resolved_method(options: dict) -> str:
+    """The engine ("rays" or "beams") that ``method`` in ``options`` (the keyword arguments of
+    :func:`_solve`) picks for their target: a pattern on Dask resolves ``auto`` once, here,
+    so that every block runs the same engine and ``--method beams`` on a target it does not
+    apply to is refused before any cluster starts."""
+    from rcs_solver.api import validate_method
+
+    method = validate_method(options.get("method", "auto"))
+    if method == "rays":
+        return method
+    keys = ("target", "leg", "legs", "skew_deg", "thickness", "pose_deg", "size", "fold_deg",
+            "radius", "mesh", "unit")
+    plan = _beam_plan(method, *(options[k] for k in keys), defects=options.get("defects"))
+    return "rays" if plan is None else "beams"
 
 
 def rcs(
@@ -245,6 +345,7 @@ def rcs(
     bounces: BouncesOpt = 5,
     orders: OrdersOpt = None,
     variant: VariantOpt = None,
+    method: MethodOpt = "auto",
     bow_mm: BowOpt = None,
     flatness_mm: FlatnessOpt = None,
     roughness_um: RoughnessOpt = None,
@@ -261,7 +362,7 @@ def rcs(
                         'one line per request: {"line": N, "records": [the --json output]} or '
                         '{"line": N, "error": ...}; options given here are '
                         "every request's defaults. Exit 0 if all succeed, 2 if one was "
-                        "refused, 1 if one failed inside.")] = None,
+                        "refused, 3 if one failed inside.")] = None,
     echo: Annotated[bool, typer.Option(
         "--echo", help="With --batch: repeat each request in its answer (key \"request\").")
     ] = False,
@@ -279,7 +380,8 @@ def rcs(
     sol = _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                     mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                     variant, defects=defects_from_options(bow_mm, flatness_mm, roughness_um,
-                                                          corr_mm, seam_gap_mm, seed))
+                                                          corr_mm, seam_gap_mm, seed),
+                    method=method)
     recs = sol.records()
     if as_json:
         typer.echo(json.dumps(recs))
@@ -287,8 +389,10 @@ def rcs(
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"RCS, orders {sol.attrs['orders']}, "
-                        f"variant {sol.attrs['mitsuba_variant']}")
+    engine = sol.attrs["method"]
+    if "mitsuba_variant" in sol.attrs:
+        engine += f", variant {sol.attrs['mitsuba_variant']}"
+    table = Table(title=f"RCS, orders {sol.attrs['orders']}, {engine}")
     for col in ("freq GHz", "θ°", "φ°", "VV dBsm", "HH dBsm", "VH dBsm", "HV dBsm"):
         table.add_column(col, justify="right")
     for r in recs:
@@ -331,6 +435,7 @@ def pattern(
     variant: VariantOpt = None,
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
+    method: MethodOpt = "auto",
     bow_mm: BowOpt = None,
     flatness_mm: FlatnessOpt = None,
     roughness_um: RoughnessOpt = None,
@@ -350,7 +455,7 @@ def pattern(
                    pose_deg=pose_deg, size=size, fold_deg=fold_deg, radius=radius, mesh=mesh,
                    unit=unit, freq=freq, theta_deg=theta_deg, phi_deg=phi_deg,
                    rays_per_wavelength=rays_per_wavelength, bounces=bounces, orders=orders,
-                   variant=variant)
+                   variant=variant, method=method)
     defects = defects_from_options(bow_mm, flatness_mm, roughness_um, corr_mm, seam_gap_mm,
                                    seed)
     if defects is not None:  # plate defects (issue 13); absent otherwise
@@ -361,6 +466,7 @@ def pattern(
         from reports.commands.pattern_chunks import check_options, solve_pattern
 
         check_options(options)  # bad input: here, before any cluster
+        options["method"] = resolved_method(options)  # one engine for every block
         with engine_for(workers, scheduler, variant=variant) as eng:
             ds = solve_pattern(eng, options)
     with atomic_path(out) as tmp:
