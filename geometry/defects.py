@@ -14,6 +14,13 @@ moves every grid vertex along the plate's lit normal n (the reflector's inside) 
   which vanishes on the two fold lines (plates stay joined) and is scaled so that its peak to
   valley about its least-squares best-fit plane is exactly T (the flatness tolerance zone of
   ISO 1101, evaluated on a 97 × 97 barycentric grid). c_k ~ N(0, 1) from the seeded stream.
+  With ``zone_shape`` set to one of :data:`ZONE_SHAPES` the zone is filled by that named smooth
+  shape (times ``zone_sign`` = ±1) instead of the random one, scaled the same way; every named
+  shape lies in the span of the six modes (so it also vanishes on the fold lines and builds
+  everywhere the random shapes build: meshes, :func:`defect_arrays`, STEP). The **flatness
+  family** of :data:`FLATNESS_FAMILY` (named shapes of both signs, the pillow bow of both signs
+  as ``bow_m`` = ±T, and the random shapes) is what the smooth-shape flatness limit of
+  :mod:`validation.montecarlo.defect_tolerance` covers.
 - **roughness** ``roughness_rq_m = Rq``, ``corr_m = LC``: a Gaussian random surface of rms Rq
   and Gaussian autocorrelation Rq² exp(−r²/LC²): white noise on a grid of pitch LC/8 (a margin
   of 3 LC around the plate) filtered with a Gaussian kernel of standard deviation LC/2,
@@ -59,6 +66,44 @@ N_FLATNESS_MODES = 6
 ZONE_GRID = 96
 KIND_FLATNESS, KIND_ROUGHNESS = 1, 2
 
+#: Named smooth shapes of a flatness zone: coefficients on the six modes
+#: u v · {1, u, v, u², u v, v²} ((u, v) along the plate's two fold-line edges from the apex:
+#: the plate's first and last edges; w = 0 on both fold lines, so plates stay joined).
+#: Each is scaled to fill the zone T (peak to valley about its best-fit plane), then signed.
+ZONE_SHAPES = {
+    # cylindrical bend about fold line a (v = 0): w ∝ v² across it (held at fold line b by u)
+    "bend_a": (0.0, 0.0, 1.0, 0.0, 0.0, 0.0),           # u v²
+    # cylindrical bend about fold line b (u = 0): w ∝ u² across it (held at fold line a by v)
+    "bend_b": (0.0, 1.0, 0.0, 0.0, 0.0, 0.0),           # u² v
+    # cylindrical bend about the outer edge (axis along it): w ∝ (u + v)², held on the folds
+    "bend_outer": (0.0, 0.0, 0.0, 1.0, 2.0, 1.0),       # u v (u + v)²
+    # saddle: up towards tip a, down towards tip b
+    "saddle": (0.0, 1.0, -1.0, 0.0, 0.0, 0.0),          # u v (u − v)
+    # twist (hyperbolic paraboloid about the two fold lines)
+    "twist": (1.0, 0.0, 0.0, 0.0, 0.0, 0.0),            # u v
+    # lifted outer edge: rises linearly towards the outer edge
+    "lifted_edge": (0.0, 1.0, 1.0, 0.0, 0.0, 0.0),      # u v (u + v)
+    # lifted corner: concentrated at tip a's end of the outer edge (square: the far corner)
+    "lifted_corner": (0.0, 0.0, 0.0, 1.0, 0.0, 0.0),    # u³ v
+}
+#: The deterministic members of the flatness family: (name, sign). "bow" is the pillow bow of
+#: ``bow_m`` (its zone is |H|: the bow is symmetric, so its best-fit plane is parallel to the
+#: plate); the others are :data:`ZONE_SHAPES` with ``zone_sign``. Sign +1 towards the inside.
+FLATNESS_FAMILY = tuple((name, sign) for name in ("bow", *ZONE_SHAPES) for sign in (1, -1))
+
+
+def family_member(name: str, sign: int, zone_m: float) -> Defects:
+    """The :class:`Defects` of family member (``name``, ``sign``) filling a zone ``zone_m``
+    on every plate (see :data:`FLATNESS_FAMILY`)."""
+    if name == "bow":
+        return Defects(bow_m=(sign * zone_m,) * 3)
+    return Defects(flatness_m=zone_m, zone_shape=name, zone_sign=sign)
+
+
+def member_name(name: str, sign: int) -> str:
+    """``bow+`` (inward), ``bow-`` (outward), ``twist+``, ..."""
+    return f"{name}{'+' if sign > 0 else '-'}"
+
 
 @dataclass(frozen=True)
 class Defects:
@@ -72,6 +117,8 @@ class Defects:
     seam_gap_m: float = 0.0
     seed: int = 0
     realization: int = 0
+    zone_shape: str = "random"
+    zone_sign: int = 1
     kind: str = field(default="defects", init=False)
 
     def __post_init__(self) -> None:
@@ -96,6 +143,11 @@ class Defects:
                              "--roughness-um", self.corr_m * 1e3)
         if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
             raise InputError("--seed", "must be a whole number >= 0", self.seed)
+        if self.zone_shape != "random" and self.zone_shape not in ZONE_SHAPES:
+            raise InputError("zone_shape", f"one of random, {', '.join(ZONE_SHAPES)}",
+                             self.zone_shape)
+        if self.zone_sign not in (1, -1):
+            raise InputError("zone_sign", "must be +1 (inward) or -1 (outward)", self.zone_sign)
 
     @property
     def active(self) -> bool:
@@ -111,7 +163,9 @@ class Defects:
         """Report units: mm and µm."""
         return {"bow_mm": [v * 1e3 for v in self.bow_m], "flatness_mm": self.flatness_m * 1e3,
                 "roughness_rq_um": self.roughness_rq_m * 1e6, "corr_mm": self.corr_m * 1e3,
-                "seam_gap_mm": self.seam_gap_m * 1e3, "seed": int(self.seed)}
+                "seam_gap_mm": self.seam_gap_m * 1e3, "seed": int(self.seed),
+                **({} if self.zone_shape == "random" else
+                   {"zone_shape": member_name(self.zone_shape, self.zone_sign)})}
 
 
 # --- plate geometry ------------------------------------------------------------------------------
@@ -282,8 +336,11 @@ def flatness_coefficients(plate: Plate, plate_index: int, defects: Defects,
     """Mode coefficients (m) scaled so the plate's zone (PV about the best-fit plane) is T."""
     if defects.flatness_m <= 0:
         return np.zeros(N_FLATNESS_MODES)
-    c = _stream(defects.seed, defects.realization, plate_index, KIND_FLATNESS).standard_normal(
-        N_FLATNESS_MODES)
+    if defects.zone_shape == "random":
+        c = _stream(defects.seed, defects.realization, plate_index,
+                    KIND_FLATNESS).standard_normal(N_FLATNESS_MODES)
+    else:
+        c = defects.zone_sign * np.asarray(ZONE_SHAPES[defects.zone_shape], dtype=float)
     uv = _zone_uv(square)
     pts = param_to_point(plate, uv)
     w = _flatness_modes(uv) @ c

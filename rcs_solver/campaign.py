@@ -21,18 +21,34 @@ farther launch plane is the same for every ray of a direction, and the phase ref
 back to each realization's reflector-frame origin in float64, so ``S`` is that of a standalone
 :func:`rcs_solver.solve` of the realization (to float32 rounding of the shifted coordinates).
 
-Isolation. Realizations must not see each other. The lattice pitch is ``D = spacing_factor · R``
-(default 6 R, R = the bound on each realization's bounding-sphere radius). For a trihedral near
-boresight every ray direction that occurs — incidence ``-r̂``, shadow rays ``+r̂``, reflected
-rays (sign flips of ``r̂``'s components) — lies near one of the eight octant diagonals
-(±1, ±1, ±1)/√3. A line at angle ψ from the offset ``c`` to another slot passes that slot at
-``|c| sin ψ``; it could touch the other realization only below ``2 R``. The diagonals make
-ψ = 54.7° with the lattice axes (neighbours at D: 0.82 D = 4.9 R) and ψ >= 35.3° with the
-lattice diagonals (neighbours at √2 D: 4.9 R); farther slots are farther still. So directions
-within about 20° of an octant diagonal keep every line more than 2 R from every other slot
-(sin ψ > 2R/D = 1/3 at D, > 0.24 at √2 D). As a guard, every hit is checked to lie within its
-own slot's sphere: a hit on a neighbour (a *foreign hit*) is counted and :func:`solve_slots`
-raises, so a layout that breaks isolation fails loudly instead of giving wrong numbers.
+Isolation, by construction. Realizations must not see each other, and :func:`solve_slots`
+makes sure they do not, whatever the realizations' shapes and the directions asked. The
+lattice pitch is ``D = spacing_factor · R`` (default 6 R, R = the bound on each realization's
+bounding-sphere radius, checked by :meth:`SlotScene.set_vertices`). Every ray of direction j
+is one of three kinds:
+
+1. an incident ray: it travels along ``-r̂_j`` from the launch plane to the first hit, inside
+   the half-cylinder ``{c_j + t r̂_j + ρ : t ≥ −R, |ρ| ≤ R}`` around slot j;
+2. a shadow ray: it leaves a hit of slot j (inside its sphere) along ``+r̂_j``, inside the same
+   half-cylinder;
+3. a bounce ray: it leaves a hit of slot j along any direction (a bowed, rough or skewed plate
+   reflects anywhere).
+
+Kinds 1 and 2 are decided before any ray is traced: the half-cylinder of direction j meets the
+sphere of slot k (every slot of the scene, loaded or stale) exactly when the distance from
+``c_k`` to the half-line ``{c_j + t r̂_j, t ≥ −R}`` is below 2 R. Kind 3 is decided by the
+trace: a straight ray that starts inside slot j's sphere stays inside it on one first segment
+and never comes back, so any geometry of slot j on it comes before any other, and the closest
+hit of a bounce ray is foreign exactly when it lies outside slot j's sphere (a *foreign hit*,
+counted per direction in the radiation callback). A direction that fails either test is
+**solved again alone**, in a one-slot scene that holds only its realization
+(:meth:`SlotScene.single`), so nothing else exists to be hit. Its result is then that of a
+standalone solve by construction, and the count is reported (``stats["isolated_resolves"]``).
+For a trihedral near boresight every incident, shadow and reflected direction lies near one of
+the eight octant diagonals (±1, ±1, ±1)/√3, which make 54.7° with the lattice axes and ≥ 35.3°
+with the lattice diagonals, so their lines pass the nearest neighbours at ≥ 0.82 D = 4.9 R > 2
+R and re-solves are rare; rough or strongly deformed plates scatter some rays sideways, and
+only their directions pay for a solve of their own.
 
 Precision: coordinates reach ``√2 (m-1)/2 · D + R`` (the lattice's corner slot); at most 64
 slots (m = 8) and D = 6 R that is about 30 R (3 m for a 0.1 m bounding radius), where float32
@@ -167,6 +183,17 @@ class SlotScene:
         self.box_centers_m = np.zeros((self.n_slots, 3))
         self._normals = None
         self.loaded = 0
+        self._single = None
+
+    def single(self) -> SlotScene:
+        """A one-slot scene of the same mesh and radius (built once), where a realization is
+        solved alone: no other geometry exists to be hit."""
+        if self.n_slots == 1:
+            return self
+        if self._single is None:
+            self._single = SlotScene(self.faces, self.n_vertices, 1, self.radius_m,
+                                     variant=self.variant)
+        return self._single
 
     def set_vertices(self, vertices_m) -> None:
         """Load up to ``n_slots`` realizations, (k, V, 3) float64 in their reflector frames.
@@ -237,8 +264,64 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
 
     Directions are pairs (not a θ × φ grid). Same physics and settings as
     :func:`rcs_solver.solve`; the phase reference is each realization's reflector-frame origin.
-    Raises ``RuntimeError`` if any ray hit another slot's realization (isolation broken).
+    Isolated by construction (module docs): a direction whose incident or shadow rays could
+    pass another slot, or one of whose rays hit another slot, is solved again alone in
+    :meth:`SlotScene.single`; ``stats["isolated_resolves"]`` counts them.
     """
+    sol, redo = _solve_shared(scene, freq_hz, slots, theta_rad, phi_rad,
+                              rays_per_wavelength=rays_per_wavelength,
+                              max_bounces=max_bounces, orders=orders,
+                              max_rays_per_batch=max_rays_per_batch)
+    sol.stats["isolated_resolves"] = int(len(redo))
+    if len(redo) == 0:
+        return sol
+    slots = np.atleast_1d(np.asarray(slots, dtype=np.int64)).ravel()
+    theta = np.broadcast_to(np.asarray(theta_rad, float).ravel(), slots.shape)
+    phi = np.broadcast_to(np.asarray(phi_rad, float).ravel(), slots.shape)
+    single = scene.single()
+    for s in np.unique(slots[redo]):
+        rows = redo[slots[redo] == s]
+        single.set_vertices((scene.local_vertices_m[s] + scene.box_centers_m[s])[None])
+        alone, again = _solve_shared(single, freq_hz, np.zeros(len(rows), np.int64),
+                                     theta[rows], phi[rows],
+                                     rays_per_wavelength=rays_per_wavelength,
+                                     max_bounces=max_bounces, orders=orders,
+                                     max_rays_per_batch=max_rays_per_batch)
+        if len(again):  # cannot happen: a one-slot scene holds nothing else to hit
+            raise RuntimeError(f"a realization of slot {int(s)} is hit outside its own bounding "
+                               f"sphere of {scene.radius_m:g} m: raise the SlotScene radius_m")
+        sol.S_order[rows] = alone.S_order
+        sol.S[rows] = alone.S
+        sol.n_rays[rows] = alone.n_rays
+        for key, value in alone.stats.items():
+            if key != "seconds":
+                sol.stats[key] = sol.stats.get(key, 0) + value
+        sol.stats["seconds"] += alone.stats["seconds"]
+    return sol
+
+
+def crossing_directions(scene: SlotScene, slots, r_hat: np.ndarray, margin_m: float = 0.0
+                        ) -> np.ndarray:
+    """Indices j whose incident and shadow rays (the half-cylinder of radius R around
+    ``c_j + t r̂_j``, t ≥ −R, widened by ``margin_m``) could meet another slot's sphere."""
+    c = scene.slot_centers_m
+    if len(c) < 2:
+        return np.zeros(0, dtype=np.int64)
+    r = scene.radius_m
+    cj = c[slots]  # (n, 3)
+    d = c[None, :, :] - cj[:, None, :]  # (n, slots, 3)
+    t = np.maximum(np.einsum("nsk,nk->ns", d, r_hat), -r)
+    dist = np.linalg.norm(d - t[:, :, None] * r_hat[:, None, :], axis=2)
+    dist[np.arange(len(slots)), slots] = np.inf  # its own slot
+    return np.flatnonzero((dist < 2.0 * r + margin_m).any(axis=1))
+
+
+def _solve_shared(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
+                  rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
+                  max_bounces: int = DEFAULT_MAX_BOUNCES, orders=None,
+                  max_rays_per_batch: int | None = None) -> tuple[SlotSolution, np.ndarray]:
+    """The shared-scene solve of every direction, and the directions that must be solved
+    alone (their lines pass another slot, or a ray hit another slot)."""
     import drjit as dr
     import mitsuba as mi
 
@@ -274,31 +357,35 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     sums = np.zeros((plan.n_directions, len(freq), 4, 2, 2), dtype=np.complex128)
     counters = {"rays": 0, **dict.fromkeys(TRACE_COUNTERS, 0), "batches": 0,
                 "foreign_hits": 0}
+    # incident and shadow rays: lines along r̂ that pass another slot (the ray grid may reach
+    # two cells beyond the realization's projected hull)
+    crossing = crossing_directions(scene, slots, plan.r_hat, 2.0 * spacing_m)
+    foreign_dirs = [np.zeros(0, dtype=np.int64)]
     mode = dr.ReduceMode.Local if scene.cuda else dr.ReduceMode.Auto
     for batch in batches(plan, int(max_rays_per_batch)):
         dirs = batch_directions(plan, batch)
         acc = Accumulator(batch.n_dirs, k, scene.cuda)
         cb = np.ascontiguousarray(c[batch.dir_start:batch.dir_stop], dtype=np.float32)
         centers = mi.Vector3f(mi.Float(cb[:, 0]), mi.Float(cb[:, 1]), mi.Float(cb[:, 2]))
-        foreign = dr.zeros(mi.UInt32, 1)
+        foreign = dr.zeros(mi.UInt32, batch.n_dirs)
 
         def on_hits(hits, acc=acc, centers=centers, foreign=foreign):
             acc.add_hits(hits, launch_dev)
             own = dr.gather(mi.Vector3f, centers, hits.dir_index)
             away = dr.squared_norm(mi.Vector3f(hits.x_m) - own) > r2_dev
-            dr.scatter_reduce(dr.ReduceOp.Add, foreign, mi.UInt32(1), mi.UInt32(0),
+            dr.scatter_reduce(dr.ReduceOp.Add, foreign, mi.UInt32(1), hits.dir_index,
                               active=away, mode=mode)
 
         result = trace_batch(target, batch, dirs, mb, on_hits, launch_dev, offset_dev)
         sums[batch.dir_start:batch.dir_stop] += acc.to_numpy()
-        counters["foreign_hits"] += int(np.asarray(foreign)[0])
+        per_dir = np.asarray(foreign, dtype=np.int64)
+        counters["foreign_hits"] += int(per_dir.sum())
+        foreign_dirs.append(batch.dir_start + np.flatnonzero(per_dir))
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
         for key in TRACE_COUNTERS:
             counters[key] += result[key]
-    if counters["foreign_hits"]:
-        raise RuntimeError(f"{counters['foreign_hits']} ray hit(s) landed on a neighbouring "
-                           "slot: the realizations are not isolated (raise spacing_factor)")
+    redo = np.union1d(crossing, np.concatenate(foreign_dirs)).astype(np.int64)
     # -jk/sqrt(4 pi) and the phase reference: scene coordinates are x_ref - c0 + c_s.
     shift = scene.box_centers_m[slots] - c
     rc = np.einsum("nk,nk->n", plan.r_hat, shift)
@@ -306,4 +393,4 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     s_order = sums * factor[:, :, None, None, None]
     s_sel = s_order[:, :, [o - 1 for o in sel]].sum(axis=2)
     counters["seconds"] = time.perf_counter() - t0
-    return SlotSolution(s_order, s_sel, plan.n_rays, counters)
+    return SlotSolution(s_order, s_sel, np.array(plan.n_rays), counters), redo

@@ -304,3 +304,71 @@ def test_cli_bad_input_one_line_exit_2(run, tmp_path):
         assert err.count("\n") == 1 and err.startswith("error:") and needle in err, (args, err)
         assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []  # nothing written, nothing half-written
+
+
+# --- isolation of the slot scenes (issue 19, item 2) -------------------------------------------
+
+def test_every_defect_at_its_largest_accepted_size_solves(monkeypatch):
+    """Each defect of the tables at the largest size its search accepts (flatness zone, Rq at
+    the slope rule, seam gap, dihedral/leg/orientation σ with draws out to ±3σ), few
+    realizations and rays: every solve runs (no isolation error) and gives finite losses in
+    [0, 4]: a defect never more than doubles the amplitude of the perfect reflector — a loss
+    above 4 would mean a neighbour's reflector was added in."""
+    from validation.montecarlo.defect_tolerance import DefectBandEvaluator, family_limit
+    from validation.montecarlo.tolerance import family_limit as spread_limit
+
+    leg = 0.05
+    ev = DefectBandEvaluator(leg, [77e9], seed=3, corr_m=5e-3, rays_per_wavelength=4)
+    z = np.column_stack([standard_draws(3, 0, 4), np.arange(4)])
+    z[0, :9] = 3.0  # the extreme draws
+    z[1, :9] = -3.0
+    for family in ("flatness", "roughness", "seam"):
+        loss = ev.losses(family, family_limit(family, leg, 5e-3), z)
+        assert np.isfinite(loss).all() and (loss >= 0).all() and (loss <= 4).all(), family
+    for family in ("dihedral", "leg", "orientation"):
+        loss = ev.losses(family, spread_limit(family, leg), z)
+        assert np.isfinite(loss).all() and (loss >= 0).all() and (loss <= 4).all(), family
+
+
+def test_slot_scene_resolves_crossing_directions_alone():
+    """Rough plates at the largest accepted Rq scatter rays sideways into neighbouring slots:
+    those directions are solved again alone, so every realization's σ equals its standalone
+    one-slot solve. Tolerance 1 %: the float32 rounding of the shifted coordinates and the ray
+    grid moved by it (±0.3 % ray-grid noise of a solve at 10 rays/λ, about 3σ)."""
+    from geometry.defects import Defects, defect_arrays, subdivisions_for
+    from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
+    from geometry.targets import Trihedral
+    from rcs_solver.campaign import SlotScene, solve_slots
+
+    leg, lc = 0.05, 5e-3
+    t = Trihedral((leg,) * 3)
+    d0 = Defects(roughness_rq_m=0.1 * lc / math.sqrt(2), corr_m=lc, seed=2)
+    n_sub = subdivisions_for(t, d0)
+    verts = [defect_arrays(t, d0.replace(realization=i), n_sub) for i in range(6)]
+    v = np.stack([a[0] for a in verts])
+    faces = verts[0][1]
+    centre = 0.5 * (v.min(axis=1) + v.max(axis=1))
+    radius = float(np.linalg.norm(v - centre[:, None], axis=2).max()) * 1.01
+    scene = SlotScene(faces, v.shape[1], 6, radius)
+    scene.set_vertices(v)
+    th, ph = np.full(6, BORESIGHT_THETA_RAD), np.full(6, BORESIGHT_PHI_RAD)
+    sol = solve_slots(scene, [77e9], np.arange(6), th, ph)
+    assert sol.stats["isolated_resolves"] >= 1  # the path is exercised: rays did cross
+    single = SlotScene(faces, v.shape[1], 1, radius)
+    for i in range(6):
+        single.set_vertices(v[i:i + 1])
+        alone = solve_slots(single, [77e9], [0], th[:1], ph[:1])
+        assert alone.stats["isolated_resolves"] == 0
+        assert sol.sigma_m2()[i, 0] == pytest.approx(alone.sigma_m2()[0, 0], rel=0.01), i
+
+
+def test_crossing_directions_of_a_lattice():
+    """Hand geometry: slots at (±D/2, 0, 0) (two slots, D = 6 R). Looking straight down
+    (r̂ = ẑ) no line passes the other slot; looking along +x from slot 0 the line runs through
+    slot 1's centre (distance 0 < 2 R); from slot 1 along +x it runs away (t ≥ −R)."""
+    from rcs_solver.campaign import SlotScene, crossing_directions
+
+    tri = np.array([[0, 1, 2]])
+    scene = SlotScene(tri, 3, 2, 0.1)
+    r_hat = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    assert list(crossing_directions(scene, np.array([0, 0, 1]), r_hat)) == [1]

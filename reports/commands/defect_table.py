@@ -31,6 +31,10 @@ def limit_text(row: dict) -> str:
         text += f" ({row['limit_deg']:.3f}°)"
     if row["defect"] == "roughness":
         text = f"Rq {text} (Ra {row['limit_ra_um']:.3g} µm, LC {row['corr_mm']:g} mm)"
+    if row["defect"] == "flatness" and "limit_any_surface" in row:
+        text = (f"smooth-shape T {text} (decided by {row['deciding_shape']}); any surface "
+                f"T {row['limit_any_surface']:.3g} mm; random shapes T "
+                f"{row['limit_random']:.3g} mm")
     if row.get("at_limit"):
         text = "≥ " + text
     return text
@@ -45,7 +49,8 @@ def to_csv(table: dict) -> str:
     w = csv.writer(buf, lineterminator="\n")
     cols = ["leg_m", "defect", "limit", "unit", "limit_deg", "limit_ra_um", "corr_mm",
             "worst_loss_db", "confidence", "confidence_kind", "confidence_target",
-            "fraction_within", "passes", "realizations", "at_limit", "statistic"]
+            "fraction_within", "passes", "realizations", "at_limit", "statistic",
+            "limit_any_surface", "limit_random", "deciding_shape", "deciding_loss_db"]
     w.writerow(["section"] + cols + [CSV_MARK_COLUMN])
     version = _version()
     for r in table["rows"]:
@@ -55,17 +60,20 @@ def to_csv(table: dict) -> str:
                     None, None, None, c["loss_db_at_confidence"], c["confidence"],
                     "one-sided Clopper-Pearson lower bound, independent sample",
                     table["settings"]["confidence"], c["fraction_within"], None,
-                    c["realizations"], None, "all defects at their limits", version])
+                    c["realizations"], None, "all defects at their limits", None, None, None,
+                    None, version])
         w.writerow(["combined_scaled", c["leg_m"], "+".join(c["defects"]), c["scale"],
                     "x table limits", None, None, None, c["scaled_loss_db_at_confidence"],
                     c["scaled_confidence"], "one-sided Clopper-Pearson lower bound",
                     table["settings"]["confidence"], None, None, c["realizations"], None,
-                    "the common scale of all limits that meets the budget", version])
+                    "the common scale of all limits that meets the budget", None, None, None,
+                    None, version])
     for c in table.get("classes", []):
         w.writerow([f"class {c['standard']}", c["leg_m"], f"{c['quantity']} {c['class']}",
                     c["value"], c["unit"], None, None, None, c["worst_loss_db"],
                     c.get("confidence"), c["basis"], table["settings"]["confidence"], None,
-                    None, None, None, "meets" if c["meets_budget"] else "fails", version])
+                    None, None, None, "meets" if c["meets_budget"] else "fails", None, None,
+                    None, None, version])
     return buf.getvalue()
 
 
@@ -97,6 +105,28 @@ def to_markdown(table: dict) -> str:
                 else f"≥ {r['confidence']:.4f} ({r['passes']}/{r['realizations']})")
         lines.append(f"| {r['leg_m']:g} | {r['defect']} | {limit_text(r)} | {r['statistic']} "
                      f"| {r['worst_loss_db']:.2f} | {conf} |")
+    flat = [r for r in table["rows"] if r["defect"] == "flatness" and "limit_any_surface" in r]
+    if flat:
+        lines += ["", "## Flatness: three limits, each for its own set of parts", "",
+                  "| leg (m) | smooth-shape limit | decided by (loss at the limit) "
+                  "| any-surface bound | random-shape quantile |", "|---|---|---|---|---|"]
+        for r in flat:
+            lines.append(f"| {r['leg_m']:g} | T {r['limit']:.3g} mm | {r['deciding_shape']} "
+                         f"({r['deciding_loss_db']:.2f} dB) | T {r['limit_any_surface']:.3g} mm "
+                         f"| T {r['limit_random']:.3g} mm at ≥ {r['confidence']:.4f} |")
+        lines += ["", "- **smooth-shape limit** (the table's limit, used by the ISO 2768-2 "
+                  "verdicts): every plate filling a zone ≤ T with any shape of the named family "
+                  "(pillow bow, cylindrical bends about each plate edge, saddle, twist, lifted "
+                  "edge, lifted corner, each inward and outward) stays within budget across the "
+                  "band, and the random six-mode shapes do at the confidence;",
+                  "- **any-surface bound**: any surface inside the zone (smooth or not) keeps "
+                  "at least cos(Δ/2) of the triple-bounce amplitude, Δ = 2kT·Σcos θᵢ (a phase "
+                  "screen: rays not steered by slopes; see docs/defects.md);",
+                  "- **random-shape quantile**: the random six-mode shapes alone, at the "
+                  "confidence (Clopper–Pearson)."]
+        for r in flat:
+            for f in r.get("findings", []):
+                lines.append(f"- finding (l = {r['leg_m']:g} m): {f}")
     if table.get("combined"):
         lines += ["", "## Combined: all defects at their limits (independent sample, seed "
                   f"{s['combined_seed']})", ""]
@@ -120,7 +150,9 @@ def to_markdown(table: dict) -> str:
                          f"{'yes' if c['meets_budget'] else 'no'} | {c['basis']} |")
         lines += ["", "ISO 2768-1:1989 Table 3 (angular dimensions, by the shorter side: the "
                   "leg); ISO 2768-2:1989 Table 1 (flatness, by the longer side: the "
-                  "hypotenuse l√2)."]
+                  "hypotenuse l√2). The ISO 2768-2 verdicts use the smooth-shape flatness limit: a "
+                  "class meets when its zone is within it and, solved at the class's zone, "
+                  "every family shape and the random shapes stay within budget."]
     return "\n".join(lines) + "\n"
 
 

@@ -13,8 +13,14 @@ defect       realization i at limit X
 dihedral     three independent dihedral errors X·(z₄, z₅, z₆) (X a standard deviation)
 leg          one leg error X·z₁ common to the three legs (X a standard deviation)
 orientation  incidence (θ₀ + X z₇, φ₀ + X z₈) (X a standard deviation)
-flatness     every plate deformed to fill a zone of width X (ISO 1101), the six-mode shape of
-             realization i (:mod:`geometry.defects`): the worst a drawing's flatness X allows
+flatness     every plate deformed to fill a zone of width X (ISO 1101). The row's limit is the
+             **smooth-shape limit** of :func:`flatness_limits`: every named shape of the
+             flatness family (:data:`geometry.defects.FLATNESS_FAMILY`, both signs) within
+             budget, and the random six-mode shapes of realization i at the confidence
+             (``limit_random``, the random-shape quantile); beside it ``limit_any_surface``,
+             the zone whose proved phase bound (:mod:`validation.laws.flatness_bound`) meets
+             the budget for any surface inside it. None of them is "the worst a drawing allows":
+             the smooth limit covers the family, the bound every surface under its assumptions
 roughness    Gaussian random plates of Rq = X and correlation length ``corr_m`` (surface of
              realization i); Ra = Rq √(2/π) beside it
 seam         each plate X short of every fold line: deterministic (the worst part a gap limit X
@@ -32,7 +38,8 @@ bracketing, bisection, verification at the limit). Then
   ISO 2768-2 general tolerances of flatness (classes H, K, L), from the standards' published
   tables (below): an angle class meets the budget when the eight corners of its box ±a on the
   three dihedral angles do (the worst part it allows: the loss grows with |δ| on the main lobe);
-  a flatness class when the Clopper–Pearson bound of realizations filling its zone does.
+  a flatness class when its zone is within the smooth-shape limit and, solved at the class's
+  zone, every family shape and the random shapes (Clopper–Pearson) are within budget.
 """
 
 from __future__ import annotations
@@ -139,19 +146,25 @@ class DefectBandEvaluator(BandEvaluator):
                            realization=index)
         return Defects(seam_gap_m=x)
 
-    def _scene_for(self, faces: np.ndarray, n_vertices: int):
+    def _scene_for(self, faces: np.ndarray, n_vertices: int, radius_m: float = 0.0):
+        """The slot scene of one mesh topology, its slot radius at least ``radius_m`` (the true
+        bounding radius of the realizations to load: a larger one rebuilds the scene)."""
         from rcs_solver.campaign import SlotScene, default_slot_count
 
         key = (len(faces), n_vertices)
-        if key not in self._defect_slots:
-            bound = self.r_nom * 1.15
+        have = self._defect_slots.get(key)
+        if have is None or have.radius_m < radius_m:
+            bound = max(self.r_nom * 1.15, radius_m * 1.05)
             n = default_slot_count(bound, float(self.freqs_hz.max()),
                                    self.settings["rays_per_wavelength"])
             self._defect_slots[key] = SlotScene(faces, n_vertices, n, bound)
         return self._defect_slots[key]
 
     def _solve_meshes(self, verts: list[np.ndarray], faces: np.ndarray, th, ph) -> np.ndarray:
-        scene = self._scene_for(faces, len(verts[0]))
+        v = np.stack(verts)
+        centre = 0.5 * (v.min(axis=1) + v.max(axis=1))
+        radius = float(np.linalg.norm(v - centre[:, None, :], axis=2).max())
+        scene = self._scene_for(faces, len(verts[0]), radius)
         k = scene.n_slots
         n = len(verts)
         out = np.empty((n, len(self.freqs_hz)))
@@ -192,6 +205,29 @@ class DefectBandEvaluator(BandEvaluator):
         self.solved += n
         self.solve_seconds += time.perf_counter() - t0
         return out / self.sigma_ideal_m2[None, :]
+
+    def member_losses(self, pairs) -> np.ndarray:
+        """Worst-band loss ratios (n,) of flatness-family members ``pairs`` = [((name, sign),
+        zone_m), ...] (:data:`geometry.defects.FLATNESS_FAMILY`), at boresight, in one batch."""
+        from geometry.defects import defect_arrays, family_member
+        from geometry.targets import Trihedral
+
+        t0 = time.perf_counter()
+        n = len(pairs)
+        if n == 0:
+            return np.empty(0)
+        target = Trihedral((self.leg_m,) * 3)
+        verts, faces = [], None
+        for (name, sign), zone in pairs:
+            v, faces, _ = defect_arrays(target, family_member(name, sign, zone),
+                                        self._subdivisions(False))
+            verts.append(v)
+        th = np.full(n, BORESIGHT_THETA_RAD)
+        ph = np.full(n, BORESIGHT_PHI_RAD)
+        out = self._solve_meshes(verts, faces, th, ph) / self.sigma_ideal_m2[None, :]
+        self.solved += n
+        self.solve_seconds += time.perf_counter() - t0
+        return out.min(axis=1)
 
     def _subdivisions(self, rough: bool) -> int:
         """The grid (fixed topology per family): the roughness rule for rough plates, else the
@@ -241,6 +277,169 @@ def first_guess(family: str, leg_m: float, threshold: float, freq_max_hz: float)
         return 4.0 * rq
     # seam: the cut aperture (l − 2G)²/l² per plate, squared for σ
     return 0.5 * leg_m * (1.0 - threshold ** 0.25)
+
+
+# --- the flatness limits ------------------------------------------------------------------------
+
+#: Ladder factor of the flatness-family bracket (every member is solved on the ladder T₀·1.5^k
+#: from the any-surface limit T₀ until it fails; a limit is the last rung below which every
+#: rung passed, then bisected to ``rtol``).
+LADDER = 1.5
+
+
+def _member_search(ev, threshold: float, t0: float, t_max: float, rtol: float,
+                   progress) -> dict:
+    """Per deterministic member of the flatness family: its limit (the largest zone that passes,
+    every rung of the ladder from ``t0`` up to it passing too) and the worst-band loss there."""
+    from geometry.defects import FLATNESS_FAMILY
+
+    members = list(FLATNESS_FAMILY)
+    lo = dict.fromkeys(members, 0.0)
+    lo_loss = dict.fromkeys(members, 1.0)
+    hi = dict.fromkeys(members, math.inf)
+    at_t0: dict = {}
+
+    def solve(pairs):
+        loss = ev.member_losses(pairs) if pairs else np.empty(0)
+        if progress is not None and pairs:
+            progress(len(pairs))
+        return loss
+
+    # rungs up from t0 (members failing at t0 go down the ladder instead)
+    up = members
+    t = t0
+    while up:
+        loss = solve([(m, t) for m in up])
+        still = []
+        for m, x in zip(up, loss, strict=True):
+            if t == t0:
+                at_t0[m] = float(x)
+            if x >= threshold:
+                lo[m], lo_loss[m] = t, float(x)
+                if t < t_max:
+                    still.append(m)
+            else:
+                hi[m] = t
+        up = still
+        t = min(t_max, t * LADDER)
+    down = [m for m in members if lo[m] == 0.0]
+    t = t0 / LADDER
+    while down and t > 1e-3 * t0:
+        loss = solve([(m, t) for m in down])
+        still = []
+        for m, x in zip(down, loss, strict=True):
+            if x >= threshold:
+                lo[m], lo_loss[m] = t, float(x)
+            else:
+                hi[m] = t
+                still.append(m)
+        down = still
+        t /= LADDER
+    # bisection, only for members that can still decide the smallest limit
+    while True:
+        best_hi = min(hi.values())
+        todo = [m for m in members if lo[m] > 0 and hi[m] < math.inf and lo[m] < best_hi
+                and hi[m] - lo[m] > rtol * lo[m]]
+        if not todo:
+            break
+        mids = [(m, 0.5 * (lo[m] + hi[m])) for m in todo]
+        for (m, x_t), x in zip(mids, solve(mids), strict=True):
+            if x >= threshold:
+                lo[m], lo_loss[m] = x_t, float(x)
+            else:
+                hi[m] = x_t
+    return {m: {"limit_m": lo[m], "fail_m": hi[m], "worst_loss": lo_loss[m],
+                "loss_at_any_surface_limit": at_t0.get(m, math.nan),
+                "at_limit": bool(hi[m] == math.inf)} for m in members}
+
+
+def flatness_limits(leg_m: float, freqs_hz, loss_budget_db: float, confidence: float = 0.99,
+                    *, seed: int = 0, rays_per_wavelength=None, progress=None,
+                    evaluator=None, random_result=None, rtol: float = 0.02,
+                    cp_level: float = 0.95) -> dict:
+    """The three flatness limits of a trihedral of leg ``leg_m`` (SI metres), see docs/defects.md.
+
+    - ``limit`` (the **smooth-shape limit**): the largest zone T such that every member of the
+      flatness family (:data:`geometry.defects.FLATNESS_FAMILY`: the pillow bow of both signs,
+      cylindrical bends about each plate edge, saddle, twist, lifted edge and lifted corner,
+      each of both signs, the same shape on the three plates, filling the zone on every plate)
+      stays within ``loss_budget_db`` at every frequency of ``freqs_hz`` (boresight, all bounce
+      orders, one solve per shape and zone; each member's limit is the last passing rung of
+      the ladder T₀·1.5^k from the any-surface limit T₀ — every rung from T₀ up to it passing
+      too; a member failing at T₀ walks down the ladder — bisected to ``rtol``), and the
+      random six-mode shapes stay within it at ``confidence`` (``limit_random``). It covers
+      parts whose plates have those shapes or random shapes of the six modes, any zone ≤ T —
+      not every surface the zone admits.
+    - ``limit_any_surface``: the largest T whose proved bound
+      (:mod:`validation.laws.flatness_bound`: any surface inside the zone, within its
+      phase-screen assumptions) meets the budget at the band's highest frequency.
+    - ``limit_random``: the random-shape quantile, the largest T whose random six-mode shapes
+      (seed ``seed``) stay within budget with the one-sided ``cp_level`` Clopper–Pearson lower
+      bound of their fraction reaching ``confidence``
+      (:func:`validation.montecarlo.tolerance.search_family`).
+
+    ``deciding_shape`` names the member (``bow+`` inward, ``bow-`` outward, ``twist-``, ...; or
+    ``random``) whose own limit is the smallest, ``deciding_loss_db`` its worst-band loss at the
+    limit. ``members`` holds every member's limit and its loss at ``limit_any_surface``;
+    ``findings`` the members whose solver loss at ``limit_any_surface`` is worse than the
+    bound there (beam walk-off, outside the bound's assumptions). ``progress(k)`` is called
+    with the number of solves after each batch. ``evaluator`` / ``random_result`` reuse a
+    :class:`DefectBandEvaluator` of the same leg and band and an already searched random
+    :class:`~validation.montecarlo.tolerance.FamilyResult` (the table does).
+    """
+    from geometry.defects import member_name
+    from validation.laws.flatness_bound import any_surface_limit_m
+
+    t_start = time.perf_counter()
+    freqs = np.atleast_1d(np.asarray(freqs_hz, float))
+    if not (math.isfinite(loss_budget_db) and loss_budget_db > 0):
+        raise InputError("--loss-budget-db", "must be a loss budget > 0 dB", loss_budget_db)
+    if not (math.isfinite(confidence) and 0 < confidence < 1):
+        raise InputError("--confidence", "must be a probability in (0, 1)", confidence)
+    threshold = 10.0 ** (-loss_budget_db / 10.0)
+    rpw = 10.0 if rays_per_wavelength is None else float(rays_per_wavelength)
+    ev = evaluator if evaluator is not None else DefectBandEvaluator(
+        leg_m, freqs, seed=seed, corr_m=DEFAULT_CORR_M, rays_per_wavelength=rpw)
+    solved0 = ev.solved
+    t_any = any_surface_limit_m(loss_budget_db, freqs)
+    t_max = family_limit("flatness", leg_m)
+    members = _member_search(ev, threshold, min(t_any, t_max), t_max, rtol, progress)
+    res = random_result
+    if res is None:
+        n = min_realizations(confidence, cp_level)
+        required = cp_required(n, confidence, cp_level)
+        res = search_family(ev, "flatness", _draws(seed, n), threshold, required,
+                            confidence=confidence, cp_level=cp_level, rtol=rtol, verify=True,
+                            progress=progress)
+    name, best = min(((member_name(*m), r) for m, r in members.items()),
+                     key=lambda item: item[1]["limit_m"])
+    if res.sigma < best["limit_m"]:
+        limit, deciding, loss_db = res.sigma, "random", res.worst_loss_db_at_sigma
+    else:
+        limit, deciding = best["limit_m"], name
+        loss_db = 10.0 * math.log10(max(best["worst_loss"], 1e-30))
+    bound_db = -loss_budget_db  # the bound at t_any is the budget itself
+    out_members = {member_name(*m): {
+        "limit_m": r["limit_m"], "fail_m": r["fail_m"], "at_limit": r["at_limit"],
+        "loss_db_at_limit": 10.0 * math.log10(max(r["worst_loss"], 1e-30)),
+        "loss_db_at_any_surface_limit": 10.0 * math.log10(max(r["loss_at_any_surface_limit"],
+                                                              1e-30))}
+        for m, r in members.items()}
+    findings = [f"{k}: the solver loses {v['loss_db_at_any_surface_limit']:.2f} dB at the "
+                f"any-surface limit {t_any * 1e3:.3f} mm, below the bound {bound_db:.2f} dB "
+                "(rays walk off the triple-bounce aperture: outside the bound's phase-screen "
+                "assumption)" for k, v in out_members.items()
+                if v["loss_db_at_any_surface_limit"] < bound_db]
+    return {"limit": float(limit), "limit_any_surface": float(t_any),
+            "limit_random": float(res.sigma), "deciding_shape": deciding,
+            "deciding_loss_db": float(loss_db), "members": out_members,
+            "random": {"limit_m": float(res.sigma), "at_limit": bool(res.at_limit),
+                       "passes": int(res.passes), "realizations": int(res.realizations),
+                       "confidence_cp_lower": float(res.confidence_cp_lower),
+                       "worst_loss_db": float(res.worst_loss_db_at_sigma)},
+            "findings": findings, "loss_budget_db": float(loss_budget_db),
+            "freqs_hz": [float(f) for f in freqs], "leg_m": float(leg_m),
+            "solved": int(ev.solved - solved0), "seconds": time.perf_counter() - t_start}
 
 
 # --- the table ---------------------------------------------------------------------------------
@@ -387,7 +586,47 @@ def _defect_row(config, leg: float, defect: str, variant, progress, ctx) -> tupl
     res = search_family(ev, defect, z[:1] if det else z, config.threshold,
                         1 if det else required, confidence=config.confidence,
                         cp_level=config.cp_level, rtol=config.rtol, verify=True, progress=cb)
-    return leg, defect, _row(config, leg, defect, res, n, required, det), res.sigma
+    row = _row(config, leg, defect, res, n, required, det)
+    if defect != "flatness":
+        return leg, defect, row, res.sigma
+    fl = _flatness(config, leg, ev, res, progress)
+    return leg, defect, _flatness_row(row, fl), fl["limit"]
+
+
+def _flatness(config, leg, ev, res, progress) -> dict:
+    cb = None if progress is None else (lambda k: progress(f"l={leg:g} m flatness shapes", k))
+    return flatness_limits(leg, config.frequencies_hz(), config.loss_budget_db,
+                           config.confidence, seed=config.seed,
+                           rays_per_wavelength=config.rays_per_wavelength, progress=cb,
+                           evaluator=ev, random_result=res, rtol=config.rtol,
+                           cp_level=config.cp_level)
+
+
+def _flatness_row(row: dict, fl: dict) -> dict:
+    """The flatness row: ``limit`` the smooth-shape limit; beside it the any-surface bound's
+    limit and the random-shape quantile (mm, the row's unit), the deciding shape and its loss;
+    ``worst_loss_db`` is the deciding shape's loss at ``limit``; the confidence fields are the
+    random shapes' (at ``limit_random``)."""
+    scale = SCALE["flatness"]
+    out = dict(row)
+    out.update({"limit": fl["limit"] * scale, "limit_any_surface": fl["limit_any_surface"] * scale,
+                "limit_random": fl["limit_random"] * scale,
+                "deciding_shape": fl["deciding_shape"],
+                "deciding_loss_db": fl["deciding_loss_db"],
+                "worst_loss_db": fl["deciding_loss_db"],
+                "random_worst_loss_db": row["worst_loss_db"],
+                "statistic": "flatness zone T per plate (ISO 1101), filled: smooth-shape limit "
+                             "(every family shape of both signs, and the random shapes at the "
+                             "confidence)",
+                "at_limit": bool(fl["limit"] >= family_limit("flatness", row["leg_m"])),
+                "shapes": {k: {"limit_mm": v["limit_m"] * scale,
+                               "loss_db_at_limit": v["loss_db_at_limit"],
+                               "loss_db_at_any_surface_limit":
+                                   v["loss_db_at_any_surface_limit"],
+                               "at_limit": v["at_limit"]} for k, v in fl["members"].items()},
+                "findings": fl["findings"], "seconds": row["seconds"] + fl["seconds"],
+                "solved": row["solved"] + fl["solved"]})
+    return out
 
 
 def defect_tolerance_table(config: DefectToleranceConfig, *,
@@ -414,6 +653,12 @@ def defect_tolerance_table(config: DefectToleranceConfig, *,
     found = {}
     for _, (leg, defect, row, limit) in eng.map_unordered(_defect_row, tasks):
         found[(leg, defect)] = (row, limit)
+    if config.classes:
+        # the ISO 2768-2 verdicts use the smooth-shape limit: search it where the table did not
+        for leg in config.legs_m:
+            if (leg, "flatness") not in found:
+                _, _, row, _ = _defect_row(config, leg, "flatness", variant, progress, None)
+                found[(leg, "flatness-for-classes")] = (row, row["limit"] / SCALE["flatness"])
     for leg in config.legs_m:
         limits = {}
         for defect in config.defects:
@@ -424,7 +669,8 @@ def defect_tolerance_table(config: DefectToleranceConfig, *,
         if config.combined and len(limits) > 1:
             combined.append(_combined(ev, config, leg, limits, z_indep, required, progress))
         if config.classes:
-            classes += _classes(ev, config, leg, z, required, progress)
+            fl_row = found.get((leg, "flatness"), found.get((leg, "flatness-for-classes")))[0]
+            classes += _classes(ev, config, leg, z, required, progress, fl_row)
     return {"rows": rows, "combined": combined, "classes": classes,
             "settings": {"legs_m": list(config.legs_m), "band_ghz": [b / 1e9 for b in
                                                                       config.band_hz],
@@ -483,9 +729,11 @@ def _combined(ev, config, leg, limits, z, required, progress) -> dict:
     return out
 
 
-def _classes(ev, config, leg, z, required, progress) -> list[dict]:
+def _classes(ev, config, leg, z, required, progress, fl_row: dict) -> list[dict]:
     """ISO 2768-1 angle classes (eight corners of the ±a box) and ISO 2768-2 flatness classes
-    (realizations filling the class's zone) against the budget."""
+    against the budget: a flatness class meets when its zone is within the smooth-shape limit
+    of ``fl_row`` and, solved at the class's zone itself, every family shape and the random
+    shapes (Clopper–Pearson) are within budget."""
     from geometry.fast_mesh import trihedral_mesh
 
     out = []
@@ -508,16 +756,32 @@ def _classes(ev, config, leg, z, required, progress) -> list[dict]:
                     "meets_budget": bool(worst >= config.threshold),
                     "basis": "8 corners of ±a on the three dihedral angles (worst case)"})
     longer_mm = leg_mm * math.sqrt(2.0)  # a triangular plate's longer side: the hypotenuse
+    from geometry.defects import FLATNESS_FAMILY, member_name
+
+    smooth_mm = fl_row["limit"]
     for cls, t_mm in iso_flatness_mm(longer_mm).items():
         worst = ev.losses("flatness", t_mm * 1e-3, z).min(axis=1)
+        shapes = ev.member_losses([(m, t_mm * 1e-3) for m in FLATNESS_FAMILY])
         if progress is not None:
-            progress(f"l={leg:g} m flatness class {cls}", len(z))
+            progress(f"l={leg:g} m flatness class {cls}", len(z) + len(shapes))
         k = int((worst >= config.threshold).sum())
         cp = clopper_pearson_lower(k, len(z), config.cp_level)
+        i_worst = int(np.argmin(shapes))
+        shape_db = 10 * math.log10(max(float(shapes[i_worst]), 1e-30))
+        random_db = _quantile_db(worst, required)
+        shapes_ok = bool((shapes >= config.threshold).all())
+        within = bool(t_mm <= smooth_mm)
         out.append({"leg_m": float(leg), "standard": "ISO 2768-2", "class": cls,
                     "quantity": "flatness", "value": t_mm, "unit": "mm",
-                    "worst_loss_db": _quantile_db(worst, required),
-                    "meets_budget": bool(cp >= config.confidence), "confidence": cp,
-                    "basis": f"{len(z)} realizations filling the zone, one-sided "
-                             f"{config.cp_level:g} Clopper-Pearson bound"})
+                    "worst_loss_db": min(shape_db, random_db),
+                    "meets_budget": bool(within and shapes_ok and cp >= config.confidence),
+                    "confidence": cp, "smooth_limit_mm": smooth_mm,
+                    "within_smooth_limit": within,
+                    "worst_shape": member_name(*FLATNESS_FAMILY[i_worst]),
+                    "worst_shape_loss_db": shape_db, "random_loss_db_at_confidence": random_db,
+                    "basis": f"the smooth-shape limit {smooth_mm:.3g} mm (the class's zone "
+                             "must not exceed it), checked at the class's zone: every family "
+                             f"shape of both signs ({len(shapes)} solves) and {len(z)} random "
+                             f"realizations (one-sided {config.cp_level:g} Clopper-Pearson "
+                             "bound)"})
     return out
