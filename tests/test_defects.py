@@ -268,8 +268,11 @@ def verify_run(monkeypatch, capsys):
     return isolated_cli(monkeypatch, capsys, verify_cmd, "verify")
 
 
+# Closed-law advice: this test is about the sign-off folder and bad input, not the limits (the
+# verdicts on parts made apart from the reference mesh, and the table's advice limits, are in
+# tests/test_verify.py); the table's advice would add minutes of searches.
 FAST = ("--leg", "0.1", "--window-deg", "0", "--band-points", "1", "--band", "77-77",
-        "--rays-per-wavelength", "4")
+        "--rays-per-wavelength", "4", "--advice-limits", "laws")
 
 
 def test_verify_passes_a_perfect_part_and_fails_a_cut_one(verify_run, tmp_path):

@@ -28,13 +28,14 @@ The inverse of the tolerance table, for a manufacturer's CI::
    (the numbers ``cornercal tolerance`` prints for this leg, band, band points and rays/λ at its
    default confidence 0.99 and seed 0): flatness the smooth-shape limit of
    :func:`validation.montecarlo.defect_tolerance.flatness_limits` (with ``limit_any_surface``,
-   ``limit_random``, ``deciding_shape``, ``deciding_loss_db`` beside it; labelled "not
-   computed" where that function is missing), seam its deterministic seam row, dihedral its
-   σ row (about a minute of solves, cached per process). The leg (a shortfall, σ ∝ l⁴) and
-   roughness (Ruze: the table's roughness row, random surfaces on a fine mesh, costs too much
-   for a sign-off) are closed laws, and say so in their ``basis``. ``--advice-limits laws``
-   uses closed laws only (the aperture-phase flatness law, which the solver contradicts, is
-   not used: flatness then has no limit).
+   ``limit_random``, ``deciding_shape``, ``deciding_loss_db`` beside it; labelled "not computed"
+   where that function is missing), seam its deterministic seam row, dihedral its σ row. The
+   flatness search takes minutes: each limit is computed once and kept on disk
+   (:mod:`reports.commands.limit_cache`, keyed by its inputs and the solver's sources). The leg
+   (a shortfall, σ ∝ l⁴) and roughness (Ruze: the table's roughness row, random surfaces on a
+   fine mesh, costs too much for a sign-off) are closed laws, and say so in their ``basis``.
+   ``--advice-limits laws`` uses closed laws only (the aperture-phase flatness law, which the
+   solver contradicts, is not used: flatness then has no limit).
 6. **Drawing**: ``--drawing-tolerance KEY=VALUE+UNIT`` (repeatable or comma list; keys leg,
    dihedral, flatness, seam, roughness; lengths in mm, um or m, angles in arcmin or deg) is a
    dimensional check of the measured part against its drawing (leg deviations of either sign,
@@ -133,35 +134,66 @@ TABLE_CONFIDENCE = 0.99
 TABLE_SEED = 0
 
 
+def _computing(what: str) -> None:
+    """One line on stderr before a limit is searched (minutes; then cached on disk)."""
+    import sys
+
+    from reports.commands.limit_cache import cache_dir
+
+    sys.stderr.write(f"verify: computing {what} (a search of solves, minutes; done once, then "
+                     f"read from {cache_dir()})\n")
+    sys.stderr.flush()
+
+
 @functools.lru_cache(maxsize=8)
 def _table_row(defect: str, leg_m: float, band_hz: tuple, band_points: int, budget_db: float,
                rpw: float) -> dict:
-    """The ``cornercal tolerance`` row of one defect (its default confidence and seed)."""
+    """The ``cornercal tolerance`` row of one defect (its default confidence and seed), kept
+    on disk (:mod:`reports.commands.limit_cache`)."""
+    from reports.commands.limit_cache import cached
     from validation.montecarlo.defect_tolerance import (
         DefectToleranceConfig,
         defect_tolerance_table,
     )
 
-    cfg = DefectToleranceConfig(legs_m=(leg_m,), band_hz=band_hz, loss_budget_db=budget_db,
-                                confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
-                                band_points=band_points, defects=(defect,), combined=False,
-                                rays_per_wavelength=rpw)
-    return defect_tolerance_table(cfg)["rows"][0]
+    def compute() -> dict:
+        _computing(f"the tolerance table's {defect} limit")
+        cfg = DefectToleranceConfig(legs_m=(leg_m,), band_hz=band_hz, loss_budget_db=budget_db,
+                                    confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
+                                    band_points=band_points, defects=(defect,), combined=False,
+                                    rays_per_wavelength=rpw)
+        return defect_tolerance_table(cfg)["rows"][0]
+
+    key = {"what": "tolerance row", "defect": defect, "leg_m": leg_m, "band_hz": list(band_hz),
+           "band_points": band_points, "budget_db": budget_db, "rays_per_wavelength": rpw,
+           "confidence": TABLE_CONFIDENCE, "seed": TABLE_SEED}
+    return cached(key, compute)[0]
 
 
 @functools.lru_cache(maxsize=8)
 def _flatness_limits(leg_m: float, freqs_hz: tuple, budget_db: float, rpw: float):
-    """validation.montecarlo.defect_tolerance.flatness_limits (SI), or None where that
-    function does not exist (yet) in this installation."""
+    """validation.montecarlo.defect_tolerance.flatness_limits (SI), kept on disk
+    (:mod:`reports.commands.limit_cache`), or None where that function does not exist in this
+    installation."""
     import numpy as np
+
+    from reports.commands.limit_cache import cached
 
     try:
         from validation.montecarlo.defect_tolerance import flatness_limits
     except (ImportError, AttributeError):
         return None
-    return flatness_limits(leg_m, np.asarray(freqs_hz), budget_db,
-                           confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
-                           rays_per_wavelength=rpw)
+
+    def compute() -> dict:
+        _computing("the tolerance table's smooth-shape flatness limit")
+        return flatness_limits(leg_m, np.asarray(freqs_hz), budget_db,
+                               confidence=TABLE_CONFIDENCE, seed=TABLE_SEED,
+                               rays_per_wavelength=rpw)
+
+    key = {"what": "flatness limits", "leg_m": leg_m, "freqs_hz": list(freqs_hz),
+           "budget_db": budget_db, "rays_per_wavelength": rpw,
+           "confidence": TABLE_CONFIDENCE, "seed": TABLE_SEED}
+    return cached(key, compute)[0]
 
 
 def closed_law_limits(leg_m: float, freq_max_hz: float, budget_db: float) -> dict:
