@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # One entry point that sets up a fresh machine (Python 3.11 and nothing else) and runs a job.
 #   ./run.sh report    regenerate the quick validation report into build/report (index.html)
-#   ./run.sh test      the default test suite (what CI runs)
-#   ./run.sh nightly   every test, the slow ones included
+#   ./run.sh test      every test, the slow ones and both validation profiles (quick and full)
+#                      included: what CI runs (.ci/run), under 45 min on 2 cores
+#   ./run.sh quick     the fast developer run: the tests not marked slow (quick profile gate
+#                      included, full profile not)
+#   ./run.sh nightly   the same as test (kept for old habits)
 #   ./run.sh bench     the solver benchmark (when present)
 # It creates .venv when missing, installs the Debian libraries that Mitsuba's LLVM backend
 # (libLLVM) and OpenCascade (libGL, libX11) load and Chromium (the headless browser the test
@@ -59,12 +62,14 @@ case "$job" in
     report)
         exec .venv/bin/cornercal report --profile quick --out build/report "$@" ;;
     test)
+        exec .venv/bin/python -m pytest -q --durations=15 "$@" ;;
+    quick)
         exec .venv/bin/python -m pytest -m "not slow" -q "$@" ;;
     nightly)
-        exec .venv/bin/python -m pytest -q "$@" ;;
+        exec .venv/bin/python -m pytest -q --durations=15 "$@" ;;
     bench)
         exec .venv/bin/cornercal bench "$@" ;;
     *)
-        echo "run.sh: unknown job '$job' (allowed: report, test, nightly, bench)" >&2
+        echo "run.sh: unknown job '$job' (allowed: report, test, quick, nightly, bench)" >&2
         exit 2 ;;
 esac

@@ -1,9 +1,24 @@
-"""Shared test settings: hypothesis profiles and the repository root."""
+"""Shared test settings: hypothesis profiles, the repository root, and the validation gate.
+
+The gate (issue 19 §5): the session fixtures ``quick_report`` and ``full_report`` run
+``cornercal report --profile quick|full`` once per test session (every test that needs a
+profile's report shares that one run), and ``pytest_terminal_summary`` prints, just above
+pytest's own result line, how many checks of each profile passed, e.g.
+``validation checks: quick 99/99 passed, full 180/180 passed``. The tests in
+tests/test_gate_profiles.py fail, and with them the run and CI, when any check of a profile fails.
+``--gate-reports DIR`` gates on reports already built (DIR/quick, DIR/full) instead.
+"""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +38,6 @@ def isolated_cli(monkeypatch, capsys, command_module, *prefix: str):
     Returns ``run(*args) -> (exit code, stdout, stderr)``; ``prefix`` (e.g. the sub-command's
     name) goes before ``args``. Other commands' modules cannot break such a test.
     """
-    import pytest
     import typer
 
     from reports import cli
@@ -44,3 +58,158 @@ def isolated_cli(monkeypatch, capsys, command_module, *prefix: str):
         return exc.value.code, out.out, out.err
 
     return run
+
+
+# -- the validation gate -----------------------------------------------------------------------
+
+GATE_PROFILES = ("quick", "full")
+#: Wall-clock limits of one profile's report: hang guards only (quick ~5 min, full ~15 min on
+#: 2 cores), far above the normal run, never a measure of speed.
+GATE_TIMEOUT_S = {"quick": 1800, "full": 3600}
+_GATE = pytest.StashKey[dict]()
+
+
+@dataclass
+class GateReport:
+    """One profile's report as the gate sees it: checks.json's records and the exit code."""
+
+    profile: str
+    records: list[dict] = field(default_factory=list)
+    returncode: int | None = None  # None: a report built earlier (--gate-reports)
+    stderr: str = ""
+    out: Path | None = None
+
+
+def run_report(profile: str, out: Path, timeout_s: float) -> GateReport:
+    """``cornercal report --profile PROFILE --out OUT --json`` in a subprocess."""
+    cmd = [sys.executable, "-m", "reports.cli", "report", "--profile", profile, "--out",
+           str(out), "--json"]
+    try:
+        run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s,
+                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    except subprocess.TimeoutExpired:  # a hang: no checks, and the headline says so
+        return GateReport(profile, stderr=f"report --profile {profile} hung: killed after "
+                          f"{timeout_s:g} s", out=out)
+    rep = load_report(profile, out)
+    rep.returncode, rep.stderr = run.returncode, run.stderr
+    return rep
+
+
+def load_report(profile: str, out: Path) -> GateReport:
+    """The records of OUT/checks.json (none when the report was not written)."""
+    path = out / "checks.json"
+    records = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else []
+    return GateReport(profile, records, out=out)
+
+
+def gate_tally(records: list[dict]) -> dict:
+    """Counts the headline shows, from checks.json alone (kind "check" counts; "finding" and
+    "consistency" records apart), independent of validation.checks.tally."""
+    checks = [r for r in records if r.get("kind", "check") == "check"]
+    same = [r for r in records if r.get("kind") == "consistency"]
+    return {"n_checks": len(checks), "n_passed": sum(r.get("passed") is True for r in checks),
+            "n_consistency": len(same),
+            "n_consistency_failed": sum(r.get("passed") is not True for r in same)}
+
+
+def gate_failures(rep: GateReport) -> list[str]:
+    """Why ``rep`` must fail the run: one line per failing check or broken contract; [] when
+    every check and consistency record passed and the exit code says so."""
+    name = f"report --profile {rep.profile}"
+    if not rep.records:
+        return [f"{name} wrote no checks (exit {rep.returncode}); stderr:\n"
+                f"{rep.stderr[-2000:]}"]
+    out = []
+    for r in rep.records:
+        label = f"{r.get('suite', '')}: {r.get('name')}"
+        missing = {"name", "value", "expected", "tolerance", "passed", "kind"} - set(r)
+        if missing:  # the contract keys of a record (README, issue 9)
+            out.append(f"{label}: record without {sorted(missing)}")
+            continue
+        if r["kind"] in ("check", "consistency") and r["passed"] is not True:
+            out.append(f"{r['kind']} FAILED {label} = {r['value']} (expected {r['expected']}"
+                       f" ± {r['tolerance']} {r.get('unit', '')})")
+        elif r["kind"] == "finding" and (r["passed"] is not None or r["tolerance"] is not None):
+            out.append(f"{label}: a finding with passed/tolerance set (findings never count)")
+        elif r["kind"] not in ("check", "consistency", "finding"):
+            out.append(f"{label}: unknown kind {r['kind']!r}")
+        # every record says where its expectation comes from and how its tolerance was fixed
+        # (a finding: why the thesis differs)
+        if not r.get("source") or not r.get("note"):
+            out.append(f"{label}: record without source or note")
+    t = gate_tally(rep.records)
+    if t["n_checks"] == 0:
+        out.append(f"{name} has no record of kind 'check'")
+    if rep.returncode is not None:  # the exit code agrees: 0 all checks pass, 1 one fails
+        want = 0 if t["n_passed"] == t["n_checks"] else 1
+        if rep.returncode != want:
+            out.append(f"{name} exited {rep.returncode}, its checks say {want}; stderr:\n"
+                       f"{rep.stderr[-2000:]}")
+    return out
+
+
+def headline(reports: dict) -> str:
+    """'validation checks: quick 99/99 passed, full 180/180 passed' (a profile whose gate did
+    not run this session: 'full not run')."""
+    parts = []
+    for profile in GATE_PROFILES:
+        rep = reports.get(profile)
+        if rep is None:
+            parts.append(f"{profile} not run")
+            continue
+        t = gate_tally(rep.records)
+        text = f"{profile} {t['n_passed']}/{t['n_checks']} passed"
+        if t["n_passed"] != t["n_checks"]:
+            text += f", {t['n_checks'] - t['n_passed']} FAILED"
+        if t["n_consistency_failed"]:
+            text += f", {t['n_consistency_failed']} consistency record(s) FAILED"
+        if not rep.records:
+            text = f"{profile}: no checks (report exited {rep.returncode})"
+        parts.append(text)
+    return "validation checks: " + ", ".join(parts)
+
+
+def pytest_configure(config):
+    """The tests' own cache of verify's advice limits (reports/commands/limit_cache.py): a
+    fresh folder per run, so no test reads a limit another run left, and none writes to the
+    user's ~/.cache (subprocesses inherit it)."""
+    import tempfile
+
+    os.environ["CORNERCAL_CACHE_DIR"] = tempfile.mkdtemp(prefix="cornercal-test-cache-")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--gate-reports", metavar="DIR", default=None,
+                     help="gate on the reports in DIR/quick and DIR/full (their checks.json) "
+                          "instead of regenerating them")
+
+
+def _gate_report(request, tmp_path_factory, profile: str) -> GateReport:
+    folder = request.config.getoption("--gate-reports")
+    if folder:
+        rep = load_report(profile, Path(folder) / profile)
+    else:
+        out = tmp_path_factory.mktemp(f"report-{profile}") / "report"
+        rep = run_report(profile, out, GATE_TIMEOUT_S[profile])
+    request.config.stash.setdefault(_GATE, {})[profile] = rep
+    return rep
+
+
+@pytest.fixture(scope="session")
+def quick_report(request, tmp_path_factory) -> GateReport:
+    """``report --profile quick``, once per session (README's command A)."""
+    return _gate_report(request, tmp_path_factory, "quick")
+
+
+@pytest.fixture(scope="session")
+def full_report(request, tmp_path_factory) -> GateReport:
+    """``report --profile full``, once per session."""
+    return _gate_report(request, tmp_path_factory, "full")
+
+
+@pytest.hookimpl(trylast=True)  # last: just above pytest's own result line
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    reports = config.stash.get(_GATE, {})
+    if reports:
+        terminalreporter.write_sep("=", headline(reports), bold=True,
+                                   red=any(gate_failures(r) for r in reports.values()))

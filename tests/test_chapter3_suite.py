@@ -109,7 +109,10 @@ def test_overlay_figure_draws(tiny, tmp_path):
 
 
 @pytest.mark.slow
-def test_full_suite_passes():
-    result = ch3.run("full")
-    failed = [c for c in result.checks if c.failed]
+def test_full_suite_passes(full_report):
+    """The chapter-3 suite of the full profile: read from the full gate's report of this session
+    (tests/conftest.py), not a second run of the suite."""
+    records = [r for r in full_report.records if r.get("suite") == "chapter3"]
+    assert records, "the full report holds no chapter3 record"
+    failed = [r for r in records if r["kind"] == "check" and r["passed"] is not True]
     assert not failed, failed

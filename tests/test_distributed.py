@@ -1,7 +1,8 @@
 """Campaigns on Dask (issue 10): same numbers on every engine, Zarr stores, faults.
 
 A module fixture starts a real ``dask scheduler`` and two ``dask worker`` processes (no nanny,
-one thread each) on 127.0.0.1 and stops them at the end (every wait bounded). The campaign:
+one thread each) on 127.0.0.1 and stops them at the end. Every wait is on an event (a file
+appears, workers connect), bounded only as a hang guard: no test depends on timing. The campaign:
 384 realizations of a 5 cm trihedral (dihedral and elevation spreads), chunks of 64, triple
 bounce, 6 rays/λ. Reference: the same campaign in this process.
 
@@ -34,6 +35,9 @@ from validation.montecarlo.campaign import CampaignConfig, run_campaign
 
 DEG = math.pi / 180
 RTOL = 1e-12
+#: Every wait of these tests is on an event (a file, a worker count); this bound only turns a
+#: hang into a failure, far above the slowest normal wait (a worker start under load, ~30 s).
+HANG_S = 600
 DASK = Path(sys.executable).parent / "dask"
 ARGS = ["--realizations", "384", "--leg", "0.05", "--sigma-dihedral-deg", "0.3",
         "--sigma-theta-deg", "0.5", "--seed", "5", "--orders", "3",
@@ -67,10 +71,14 @@ class Cluster:
             [DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
              "--scheduler-file", self.file], stdout=self.log, stderr=self.log, env=self.env)
         self.workers: list[subprocess.Popen] = []
-        _wait(self.file.exists, 60, "the scheduler wrote no scheduler file")
-        for _ in range(n_workers):
-            self.start_worker()
-        self.wait_for(n_workers)
+        try:
+            _wait(self.file.exists, HANG_S, "the scheduler wrote no scheduler file")
+            for _ in range(n_workers):
+                self.start_worker()
+            self.wait_for(n_workers)
+        except BaseException:  # no scheduler or worker outlives a failed start
+            self.stop()
+            raise
 
     def start_worker(self) -> None:
         self.workers.append(subprocess.Popen(
@@ -86,7 +94,7 @@ class Cluster:
 
     def wait_for(self, n: int) -> None:
         with self.client() as c:
-            c.wait_for_workers(n, timeout=90)
+            c.wait_for_workers(n, timeout=HANG_S)
 
     def ensure_workers(self, n: int = 2) -> None:
         """Replace dead workers (a test killed one) and wait until ``n`` are connected."""
@@ -221,9 +229,47 @@ def test_workers_of_another_version_are_refused(cluster, tmp_path, monkeypatch, 
     assert not list(tmp_path.iterdir())
 
 
+def _gated_chunk(gate: str, hang_s: float = HANG_S):
+    """``tasks.campaign_chunk`` behind a file gate, for the workers (pickled by value).
+
+    The first chunk to start on any worker claims a pass (an O_EXCL file) and runs at once;
+    every other chunk first writes ``started-<start>-<worker pid>`` into ``gate`` and waits for
+    the file ``gate/open``. So until the test opens the gate, exactly one chunk can finish and
+    every other worker that holds a chunk is inside it: an event, not a timing.
+    """
+
+    def chunk(config, start, stop, variant=None, ctx=None):
+        import os
+        import time
+        from pathlib import Path
+
+        from validation.montecarlo import tasks
+
+        folder = Path(gate)
+        try:
+            os.close(os.open(folder / "first", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            (folder / f"started-{start}-{os.getpid()}").touch()
+            t_end = time.monotonic() + hang_s  # a hang guard only: the test opens the gate
+            while not (folder / "open").exists():
+                if time.monotonic() > t_end:
+                    raise TimeoutError("the test never opened the gate") from None
+                time.sleep(0.01)
+        return tasks.campaign_chunk(config, start, stop, variant, ctx)
+
+    return chunk
+
+
 def test_worker_killed_mid_chunk_store_equals_in_process(cluster, tmp_path, monkeypatch,
                                                          reference):
+    """A worker SIGKILLed inside a chunk, after the first chunk was written: the scheduler
+    reruns its chunk elsewhere, each chunk is written once, the store equals the in-process
+    campaign. The kill waits on the gate's files (see _gated_chunk), never on timing."""
+    from validation.montecarlo import tasks
+
     cluster.ensure_workers()
+    gate = tmp_path / "gate"
+    gate.mkdir()
     writes = []
     original = store.ZarrCampaign.write_chunk
 
@@ -232,27 +278,33 @@ def test_worker_killed_mid_chunk_store_equals_in_process(cluster, tmp_path, monk
         return original(self, start, stop, losses, seconds)
 
     monkeypatch.setattr(store.ZarrCampaign, "write_chunk", counted)
+    monkeypatch.setattr(tasks, "campaign_chunk", _gated_chunk(str(gate)))
     eng = engines.remote_engine(str(cluster.file))
     killed = {}
 
-    def kill_a_busy_worker(k):
+    def kill_a_worker_inside_a_chunk(k):
         if killed or not writes:
             return
-        busy = {a: keys for a, keys in eng.client.processing().items() if keys}
-        if not busy:
-            return
-        addr, keys = next(iter(busy.items()))
-        pid = eng.client.run(os.getpid, workers=[addr])[addr]
+        # the first chunk is written; the gate holds every other chunk: wait for a worker to
+        # be inside one (the other worker has 5 chunks to pick from)
+        _wait(lambda: any(gate.glob("started-*")), HANG_S, "no worker entered a second chunk")
+        name = sorted(p.name for p in gate.glob("started-*"))[0]
+        pid = int(name.rsplit("-", 1)[1])
+        addr = next(a for a, p in eng.client.run(os.getpid).items() if p == pid)
+        keys = list(eng.client.processing(workers=[addr])[addr])
         os.kill(pid, signal.SIGKILL)
-        killed.update(addr=addr, keys=list(keys))
+        killed.update(addr=addr, keys=keys, writes_before=list(writes))
+        (gate / "open").touch()
 
     try:
         with engines.active(eng):
-            ds = run_campaign(_config(), tmp_path / "mc.zarr", progress=kill_a_busy_worker)
+            ds = run_campaign(_config(), tmp_path / "mc.zarr",
+                              progress=kill_a_worker_inside_a_chunk)
     finally:
         eng.close()
-    assert killed, "no worker was busy after the first chunk"
-    assert any(str(k).startswith("cornercal-chunk-") for k in killed["keys"])
+    assert killed, "run_campaign never reported a written chunk"
+    assert len(killed["writes_before"]) == 1  # killed after the first chunk, before the second
+    assert any(str(k).startswith("cornercal-chunk-") for k in killed["keys"]), killed
     assert sorted(writes) == [(s, s + 64) for s in range(0, 384, 64)]  # each chunk once
     assert ds.attrs["engine"].startswith("dask scheduler")
     _assert_same(ds, reference)
@@ -274,8 +326,10 @@ def test_client_killed_then_rerun_resumes(cluster, tmp_path, monkeypatch, capsys
             return int(np.asarray(g["done"][:]).sum()) > 0
         return False
 
-    try:
-        _wait(some_done, 90, "the client finished no chunk")
+    try:  # wait for the event "a chunk is in the store" (or the client's early death)
+        _wait(lambda: some_done() or proc.poll() is not None, HANG_S,
+              "the client finished no chunk")
+        assert proc.poll() is None or some_done(), f"the client exited {proc.returncode}"
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=15)

@@ -54,7 +54,7 @@ def require_chromium() -> str:
 class Browser:
     """A headless Chromium and a minimal CDP client over --remote-debugging-pipe."""
 
-    def __init__(self, binary: str, timeout_s: float = 30.0):
+    def __init__(self, binary: str, timeout_s: float = 300.0):  # a hang guard, not a speed test
         self.timeout_s = timeout_s
         self.profile = tempfile.mkdtemp(prefix="cornercal-chromium-")
         to_child_r, self._to_child = os.pipe()
@@ -302,16 +302,12 @@ def test_a_failed_check_shows_as_fail_in_the_browser(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_quick_profile_report_renders(tmp_path):
-    """The whole quick profile (README's main command), in the browser (nightly)."""
+def test_quick_profile_report_renders(quick_report):
+    """The whole quick profile (README's main command), in the browser: the report the quick
+    gate built this session (tests/conftest.py), not a second run of the profile."""
     binary = require_chromium()
-    import sys
-
-    out = tmp_path / "report"
-    res = subprocess.run([sys.executable, "-m", "reports.cli", "report", "--profile", "quick",
-                          "--out", str(out), "--json"], capture_output=True, text=True,
-                         timeout=900)
-    assert res.returncode in (0, 1), res.stderr
+    out = quick_report.out
+    assert quick_report.returncode in (0, 1, None), quick_report.stderr  # None: --gate-reports
     page = load_page(binary, out / "index.html")
     assert page["console_errors"] == []
     for img in page["images"]:

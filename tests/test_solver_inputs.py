@@ -113,7 +113,8 @@ def test_cli_rcs_json_record(capsys):
     assert len(recs) == 1
     rec = recs[0]
     assert set(rec) == {"freq_hz", "theta_deg", "phi_deg", "VV_dbsm", "HH_dbsm", "VH_dbsm",
-                        "HV_dbsm", "VV_m2", "HH_m2", "VH_m2", "HV_m2"}
+                        "HV_dbsm", "VV_m2", "HH_m2", "VH_m2", "HV_m2", "method"}
+    assert rec["method"] in ("rays", "beams")  # issue 21: every record says which engine ran
     expected = 4 * math.pi * 0.1**4 / (3 * LAM**2)
     # Boresight peak within the 0.15 dB the plates' single-bounce PO can add (see corners test).
     assert abs(10 * math.log10(rec["VV_m2"] / expected)) < 0.15
@@ -218,30 +219,46 @@ def test_cli_bench_quick_keys(capsys):
         assert rec["solver_casts"] == "exhaustive" and rec["raw_exhaustive_casts_per_s"] > 0
 
 
-def test_request_too_big_for_memory_is_refused_before_allocating(capsys):
+def test_request_too_big_for_memory_is_refused_before_allocating(capsys, monkeypatch):
     """`rcs --theta-deg 0:90:0.001 --phi-deg 0:90:0.001`: 90001² = 8.1e9 directions. The
     result alone (directions × frequencies × 4 orders × 2 × 2 complex128 = 256 B each) is
-    1.9 TiB; the request is refused with the estimate, quickly, before any grid exists."""
-    import re
-    import time
+    1.9 TiB; the request is refused with the estimate before any grid exists.
 
+    Deterministic (issue 19 §6): the available memory is injected (48 GiB, a fixed reading),
+    not read twice from a machine whose free memory moves between the readings; "before any
+    grid exists" is the traced peak, not wall-clock time: the 90001² float64 grid alone is
+    65 GB, the inputs 2 × 0.72 MB, so a 64 MiB bound cannot pass if a grid was allocated.
+    """
+    import re
+    import tracemalloc
+
+    from rcs_solver import api
     from rcs_solver.api import available_memory_bytes, request_memory_bytes
 
+    real = available_memory_bytes()  # the real reading: a positive number or "unknown"
+    assert real is None or real > 0
+    fixed_gib = 48.0
+    monkeypatch.setattr(api, "available_memory_bytes", lambda: fixed_gib * 2**30)
     deg = np.linspace(0.0, 90.0, 90001)
-    t0 = time.perf_counter()
-    with pytest.raises(InputError) as exc:
-        solve_deg(trihedral_mesh((0.1,) * 3), 77e9, deg, deg)
-    assert time.perf_counter() - t0 < 5.0
+    tracemalloc.start()
+    try:
+        with pytest.raises(InputError) as exc:
+            solve_deg(trihedral_mesh((0.1,) * 3), 77e9, deg, deg)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 64 * 2**20, f"{peak / 2**20:.1f} MiB traced before the refusal"
     assert exc.value.parameter == "--theta-deg/--phi-deg"
     numbers = [float(x) for x in re.findall(r"([0-9.]+(?:e[+-]?[0-9]+)?) GiB", str(exc.value))]
     assert len(numbers) == 2  # the estimate and the available memory
     bare_result_gib = 90001**2 * 256 / 2**30
     assert numbers[0] >= bare_result_gib * (1 - 1e-3)  # 3 significant digits printed
-    assert numbers[1] == pytest.approx(available_memory_bytes() / 2**30, rel=0.05)
+    assert numbers[1] == fixed_gib  # the injected reading, printed to 3 significant digits
     assert request_memory_bytes(90001**2, 1, 1 << 22) >= 90001**2 * 256
     code, _, err = run_cli(capsys, "rcs", "--theta-deg", "0:90:0.001", "--phi-deg",
                            "0:90:0.001")
-    assert code == 2 and "GiB" in err and len(err.strip().splitlines()) == 1
+    assert code == 2 and "GiB" in err and "48 GiB available" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_memory_check_against_a_given_budget():

@@ -7,7 +7,6 @@ topology; and planning a pattern must not need memory that grows with the mesh.
 from __future__ import annotations
 
 import math
-import time
 import tracemalloc
 
 import numpy as np
@@ -93,16 +92,13 @@ def test_planning_memory_does_not_grow_with_the_mesh():
     spacing = LAM / 10
     tracemalloc.start()
     try:
-        t0 = time.perf_counter()
         plan = plan_directions(th, ph, pts, spacing)
-        seconds = time.perf_counter() - t0
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     bound = 2 * (8 * PLAN_BLOCK_ELEMENTS + 3 * 8 * len(pts) + 8281 * 40 * 8)
     assert bound <= 32 * 2**20
     assert peak < bound, f"{peak / 2**20:.1f} MiB"
-    assert seconds < 60
     # Tight grids (no ray blow-up): along any axis the hull of vertices on a sphere of radius
     # R spans between 2R cos α and 2R, α the largest angle between a face's centre direction
     # and its vertices; the fitted grid is that span in whole cells of at most Δ.
