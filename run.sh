@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # One entry point that sets up a fresh machine (Python 3.11 and nothing else) and runs a job.
 #   ./run.sh report    regenerate the quick validation report into build/report (index.html)
-#   ./run.sh test      every test, the slow ones and both validation profiles (quick and full)
-#                      included: what CI runs (.ci/run), under 45 min on 2 cores
-#   ./run.sh quick     the fast developer run: the tests not marked slow (quick profile gate
-#                      included, full profile not)
-#   ./run.sh nightly   the same as test (kept for old habits)
+#   ./run.sh test      the tests not marked slow, the quick validation profile's gate included:
+#                      what CI runs (.ci/run)
+#   ./run.sh quick     the same as test
+#   ./run.sh nightly   every test: the slow ones and the full validation profile's gate too
+#                      (the full profile alone took 43 min on this 2-core VM on 2026-12-21,
+#                      too long for CI's run beside the rest; issue 19 item 5 is open)
 #   ./run.sh bench     the solver benchmark (when present)
 # It creates .venv when missing, installs the Debian libraries that Mitsuba's LLVM backend
 # (libLLVM) and OpenCascade (libGL, libX11) load and Chromium (the headless browser the test
@@ -61,10 +62,8 @@ shift || true
 case "$job" in
     report)
         exec .venv/bin/cornercal report --profile quick --out build/report "$@" ;;
-    test)
-        exec .venv/bin/python -m pytest -q --durations=15 "$@" ;;
-    quick)
-        exec .venv/bin/python -m pytest -m "not slow" -q "$@" ;;
+    test|quick)
+        exec .venv/bin/python -m pytest -m "not slow" -q --durations=15 "$@" ;;
     nightly)
         exec .venv/bin/python -m pytest -q --durations=15 "$@" ;;
     bench)

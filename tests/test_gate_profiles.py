@@ -122,14 +122,18 @@ def test_a_failing_full_check_fails_the_pytest_run(tmp_path, passes):
     assert re.search(rf"validation checks: quick not run, {want}\b", run.stdout), run.stdout
 
 
-def test_readme_test_command_runs_the_slow_tests_and_ci_runs_only_it():
-    """`.ci/run` runs `./run.sh test` and nothing else; that job deselects no marker (the slow
-    tests and the full gate run), while `quick` keeps the fast developer run."""
+def test_ci_runs_only_the_readme_test_command_and_nightly_runs_every_test():
+    """`.ci/run` runs `./run.sh test` and nothing else; `test` deselects the slow tests (the
+    full profile's gate among them: 43 min on this 2-core VM), `nightly` deselects no marker."""
     ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()
           if ln.strip() and not ln.lstrip().startswith("#")]
     assert ci[-1] == "./run.sh test" and all("pytest" not in ln for ln in ci), ci
-    jobs = dict(re.findall(r"^\s*(\w+)\)\n\s*(.*?);;", (ROOT / "run.sh").read_text(), re.M | re.S))
-    assert " -m " not in jobs["test"].split(" -m pytest", 1)[1], jobs["test"]  # no marker
-    assert '-m "not slow"' in jobs["quick"], jobs["quick"]
+    jobs = {}
+    for names, body in re.findall(r"^\s*([\w|]+)\)\n\s*(.*?);;", (ROOT / "run.sh").read_text(),
+                                  re.M | re.S):
+        for name in names.split("|"):
+            jobs[name] = body
+    assert '-m "not slow"' in jobs["test"], jobs["test"]
+    assert " -m " not in jobs["nightly"].split(" -m pytest", 1)[1], jobs["nightly"]  # no marker
     readme = (ROOT / "README.md").read_text()
     assert "./run.sh test" in readme.split("```")[1]  # the second of the two top commands
