@@ -5,7 +5,7 @@
 #                      what CI runs (.ci/run)
 #   ./run.sh quick     the same as test
 #   ./run.sh nightly   every test: the slow ones and the full validation profile's gate too
-#                      (the full profile alone took 43 min on this 2-core VM on 2026-12-21,
+#                      (the full profile alone took 46 min on this 2-core VM on 2026-12-21,
 #                      too long for CI's run beside the rest; issue 19 item 5 is open)
 #   ./run.sh bench     the solver benchmark (when present)
 # It creates .venv when missing, installs the Debian libraries that Mitsuba's LLVM backend

@@ -124,7 +124,7 @@ def test_a_failing_full_check_fails_the_pytest_run(tmp_path, passes):
 
 def test_ci_runs_only_the_readme_test_command_and_nightly_runs_every_test():
     """`.ci/run` runs `./run.sh test` and nothing else; `test` deselects the slow tests (the
-    full profile's gate among them: 43 min on this 2-core VM), `nightly` deselects no marker."""
+    full profile's gate among them: 46 min on this 2-core VM), `nightly` deselects no marker."""
     ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()
           if ln.strip() and not ln.lstrip().startswith("#")]
     assert ci[-1] == "./run.sh test" and all("pytest" not in ln for ln in ci), ci
