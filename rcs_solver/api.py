@@ -473,6 +473,11 @@ def beam_parts(mesh, free_form: bool = False):
         return None, (f"takes at most {MAX_PARTS} flat convex plate parts and this target has "
                       f"{parts.n_parts} (in {parts.n_faces} planar faces): a curved surface "
                       "has one per triangle")
+    from rcs_solver.beams_faces import crossing_pairs
+
+    if crossing_pairs(parts):
+        return None, ("cannot yet take plates that pass through another plate's plane (e.g. "
+                      "overlapping boxes whose faces merge across a wall)")
     return parts, None
 
 

@@ -129,6 +129,51 @@ class _Beams:
                       np.concatenate([p.e for p in parts]))
 
 
+@dataclass(frozen=True)
+class PartsRows:
+    """The planar parts of G targets of one topology (same parts, faces and polygon vertex
+    counts), stacked: row g is target g. Fields as :class:`~rcs_solver.beams_faces.PlanarParts`
+    with a leading row axis; ``face`` and ``same_plane`` are shared. Tolerances use the largest
+    target's size (``size_m``), so a row's result does not depend on the other rows beyond
+    pieces below 1e-12 of size² (module docstring)."""
+
+    normal: np.ndarray      # (G, P, 3)
+    offset_m: np.ndarray    # (G, P)
+    origin_m: np.ndarray    # (G, P, 3)
+    basis: np.ndarray       # (G, P, 3, 2)
+    polygons: tuple         # P arrays (G, K_p, 2)
+    edge_alpha: tuple       # P arrays (G, K_p, 2)
+    edge_gamma: tuple       # P arrays (G, K_p)
+    face: np.ndarray        # (P,)
+    same_plane: np.ndarray  # (P, P) bool
+    size_m: float
+    n_faces: int
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.polygons)
+
+    @property
+    def n_rows(self) -> int:
+        return self.normal.shape[0]
+
+    @staticmethod
+    def stack(parts: Sequence[PlanarParts]) -> PartsRows:
+        """Stack targets of one topology (:func:`topology` equal; else ``ValueError``)."""
+        key = topology(parts[0])
+        if any(topology(q) != key for q in parts[1:]):
+            raise ValueError("the targets' planar parts differ in topology; stack each kind apart")
+        n_p = parts[0].n_parts
+        return PartsRows(
+            np.stack([q.normal for q in parts]), np.stack([q.offset_m for q in parts]),
+            np.stack([q.origin_m for q in parts]), np.stack([q.basis for q in parts]),
+            tuple(np.stack([q.polygons[i] for q in parts]) for i in range(n_p)),
+            tuple(np.stack([q.edge_alpha[i] for q in parts]) for i in range(n_p)),
+            tuple(np.stack([q.edge_gamma[i] for q in parts]) for i in range(n_p)),
+            parts[0].face, same_plane(parts[0]), max(q.size_m for q in parts),
+            parts[0].n_faces)
+
+
 def same_plane(parts: PlanarParts) -> np.ndarray:
     """(P, P) bool: the two parts lie in one plane (same face, or coplanar to the tolerances
     :data:`PARALLEL_TOL`, :data:`DEPTH_REL_TOL`)."""
@@ -140,80 +185,111 @@ def same_plane(parts: PlanarParts) -> np.ndarray:
     return (parts.face[:, None] == parts.face[None, :]) | (parallel & close)
 
 
-class _Tracer:
-    """Beam tracing of one block of directions over the planar parts of a target."""
+def topology(parts: PlanarParts) -> tuple:
+    """What targets must share to be traced together: parts, faces, polygon vertex counts and
+    which parts share a plane."""
+    return (parts.n_parts, tuple(parts.face.tolist()),
+            tuple(len(poly) for poly in parts.polygons),
+            same_plane(parts).tobytes())
 
-    def __init__(self, parts: PlanarParts, r_hat, theta_hat, phi_hat, k):
-        self.p = parts
+
+class _Tracer:
+    """Beam tracing of one block of directions over the planar parts of targets.
+
+    ``rows`` holds G targets of one topology; direction j looks at target ``geo[j]`` (one
+    target: G = 1, ``geo`` all 0). Per-target quantities are gathered per piece with
+    :meth:`_at`; with one target they stay (1, ...) arrays that broadcast over the pieces.
+    """
+
+    def __init__(self, rows: PartsRows, geo: np.ndarray, r_hat, theta_hat, phi_hat, k):
+        self.p = rows
+        self.one = rows.n_rows == 1
+        self.geo = np.asarray(geo, dtype=np.int64)
         self.r_hat = r_hat
         self.receive = np.stack([theta_hat, phi_hat], axis=1)  # (N, 2, 3)
         self.k = k
-        self.same_plane = same_plane(parts)
-        # signed distances of every part's vertices to every part's plane: [a, b] the lowest
+        self.same_plane = rows.same_plane
+        # signed distances of every part's vertices to every part's plane: [g, a, b] the lowest
         # and highest of part b's over the plane of a (prunes pairs that cannot interact)
-        lo = np.zeros((parts.n_parts, parts.n_parts))
-        hi = np.zeros((parts.n_parts, parts.n_parts))
-        for b, poly in enumerate(parts.polygons):
-            pts = parts.origin_m[b] + poly @ parts.basis[b].T
-            dist = pts @ parts.normal.T - parts.offset_m[None, :]      # (K_b, P)
-            lo[:, b], hi[:, b] = dist.min(axis=0), dist.max(axis=0)
+        n_p = rows.n_parts
+        lo = np.zeros((rows.n_rows, n_p, n_p))
+        hi = np.zeros((rows.n_rows, n_p, n_p))
+        for b, poly in enumerate(rows.polygons):
+            pts = rows.origin_m[:, b, None, :] + poly @ rows.basis[:, b].transpose(0, 2, 1)
+            dist = pts @ rows.normal.transpose(0, 2, 1) - rows.offset_m[:, None, :]  # (G,K,P)
+            lo[:, :, b], hi[:, :, b] = dist.min(axis=1), dist.max(axis=1)
         self.side_lo, self.side_hi = lo, hi
-        self.side_tol = DEPTH_REL_TOL * parts.size_m
-        self.line_tol = LINE_REL_TOL * parts.size_m
-        self.area_tol = AREA_REL_TOL * parts.size_m ** 2
+        self.side_tol = DEPTH_REL_TOL * rows.size_m
+        self.line_tol = LINE_REL_TOL * rows.size_m
+        self.area_tol = AREA_REL_TOL * rows.size_m ** 2
         self.pieces = 0
         #: per plate: directions from which the radar sees the whole plate (order 1 untouched)
         self.seen_whole: dict[int, np.ndarray] = {}
 
-    def _on_side(self, plane: int, part: int, side: np.ndarray) -> np.ndarray:
+    def _at(self, values: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Per-target ``values`` (G, ...) at the pieces' targets ``g`` (M,): (M, ...), or
+        (1, ...) with one target."""
+        return values[:1] if self.one else values[g]
+
+    def _sel(self, values: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Rows ``rows`` of a per-piece array from :meth:`_at` (unchanged with one target)."""
+        return values if self.one else values[rows]
+
+    def _on_side(self, plane: int, part: int, side: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Rows where part ``part`` reaches into the open half-space of ``plane``'s plane on
         ``side`` (±1 per row): only there can it shadow, or be reached by, a beam on that
         side."""
-        return np.where(side > 0, self.side_hi[plane, part] > self.side_tol,
-                        self.side_lo[plane, part] < -self.side_tol)
+        return np.where(side > 0, self._at(self.side_hi[:, plane, part], g) > self.side_tol,
+                        self._at(self.side_lo[:, plane, part], g) < -self.side_tol)
 
     # -- geometry of projections ------------------------------------------------------------
 
-    def _map(self, src: int, dst: int, d: np.ndarray):
+    def _map(self, src: int, dst: int, d: np.ndarray, g: np.ndarray):
         """y_dst = A y_src + b: plate ``src``'s plane projected along d̂ (M, 3) onto ``dst``'s;
         (A (M, 2, 2), b (M, 2)), with n̂_dst·d̂ (M,)."""
         p = self.p
-        e_dst, e_src, n_dst = p.basis[dst], p.basis[src], p.normal[dst]
-        nd = d @ n_dst
-        ed = d @ e_dst                                   # (M, 2): E_dstᵀ d̂
-        ne = n_dst @ e_src                               # (2,): n̂_dstᵀ E_src
-        a = (e_dst.T @ e_src)[None] - ed[:, :, None] * ne[None, None, :] / nd[:, None, None]
-        b = (e_dst.T @ (p.origin_m[src] - p.origin_m[dst]))[None] \
-            + ed * ((p.offset_m[dst] - n_dst @ p.origin_m[src]) / nd)[:, None]
+        e_dst, e_src = self._at(p.basis[:, dst], g), self._at(p.basis[:, src], g)
+        n_dst = self._at(p.normal[:, dst], g)
+        nd = (d * n_dst).sum(axis=1)
+        ed = (d[:, :, None] * e_dst).sum(axis=1)             # (M, 2): E_dstᵀ d̂
+        ne = (n_dst[:, :, None] * e_src).sum(axis=1)         # (m, 2): n̂_dstᵀ E_src
+        a = e_dst.transpose(0, 2, 1) @ e_src - ed[:, :, None] * ne[:, None, :] / nd[:, None, None]
+        o_src = self._at(p.origin_m[:, src], g)
+        b = (e_dst * (o_src - self._at(p.origin_m[:, dst], g))[:, :, None]).sum(axis=1) \
+            + ed * ((self._at(p.offset_m[:, dst], g) - (n_dst * o_src).sum(axis=1)) / nd)[:, None]
         return a, b, nd
 
-    def _depth(self, on: int, plane: int, d: np.ndarray):
+    def _depth(self, on: int, plane: int, d: np.ndarray, g: np.ndarray):
         """u(y) = a·y + c: distance back along −d̂ from the point y of plate ``on`` to the plane
         of ``plane`` (M rows; valid where |n̂_plane·d̂| > 0)."""
         p = self.p
-        n = p.normal[plane]
-        nd = d @ n
+        n = self._at(p.normal[:, plane], g)
+        nd = (d * n).sum(axis=1)
         safe = np.where(np.abs(nd) > EDGE_ON_COS, nd, 1.0)
-        a = (p.basis[on].T @ n)[None, :] / safe[:, None]
-        c = (n @ p.origin_m[on] - p.offset_m[plane]) / safe
+        a = (self._at(p.basis[:, on], g) * n[:, :, None]).sum(axis=1) / safe[:, None]
+        c = ((n * self._at(p.origin_m[:, on], g)).sum(axis=1)
+             - self._at(p.offset_m[:, plane], g)) / safe
         return a, c
 
-    def _shadow(self, on: int, occ: int, d: np.ndarray, source: int | None):
+    def _shadow(self, on: int, occ: int, d: np.ndarray, source: int | None, g: np.ndarray):
         """Half-planes (in plate ``on``'s coordinates) of the points whose line back along −d̂
         crosses plate ``occ`` before reaching the source: the radar (``source`` None) or the
         plane of plate ``source``. Rows where ``occ`` is edge-on get an empty region."""
         tol = self.line_tol
-        a_u, c_u = self._depth(on, occ, d)
+        a_u, c_u = self._depth(on, occ, d, g)
         planes = [(a_u, c_u - tol)]                      # occ lies behind the point (u > 0)
         if source is not None:
-            a_s, c_s = self._depth(on, source, d)
+            a_s, c_s = self._depth(on, source, d, g)
             planes.append((a_s - a_u, c_s - c_u - tol))  # ... and before the source plane
-        a_m, b_m, nd = self._map(on, occ, np.where(
-            (np.abs(d @ self.p.normal[occ]) > EDGE_ON_COS)[:, None], d, self.p.normal[occ]))
-        for alpha, gamma in zip(self.p.edge_alpha[occ], self.p.edge_gamma[occ], strict=True):
-            planes.append((alpha[0] * a_m[:, 0, :] + alpha[1] * a_m[:, 1, :],
-                           b_m @ alpha + gamma - tol))
-        edge_on = np.abs(d @ self.p.normal[occ]) <= EDGE_ON_COS
+        n_occ = self._at(self.p.normal[:, occ], g)
+        edge_on = np.abs((d * n_occ).sum(axis=1)) <= EDGE_ON_COS
+        a_m, b_m, nd = self._map(on, occ, np.where(edge_on[:, None], n_occ, d), g)
+        alphas = self._at(self.p.edge_alpha[occ], g)     # (m, K, 2)
+        gammas = self._at(self.p.edge_gamma[occ], g)     # (m, K)
+        for i in range(alphas.shape[1]):
+            alpha = alphas[:, i]
+            planes.append((alpha[:, 0, None] * a_m[:, 0, :] + alpha[:, 1, None] * a_m[:, 1, :],
+                           (b_m * alpha).sum(axis=1) + gammas[:, i] - tol))
         if edge_on.any():
             a0, c0 = planes[0]
             planes[0] = (np.where(edge_on[:, None], 0.0, a0), np.where(edge_on, -1.0, c0))
@@ -231,12 +307,15 @@ class _Tracer:
                 break
             if skip[occ]:
                 continue
+            g = self.geo[beams.dirs]
             # the beam arrives on `on` from the side -sign(n̂·d̂): a shadow comes from there
-            near = self._on_side(on, occ, -np.sign(d @ p.normal[on]))
+            n_on = self._at(p.normal[:, on], g)
+            near = self._on_side(on, occ, -np.sign((d * n_on).sum(axis=1)), g)
             if not near.any():
                 continue
             if near.all():
-                verts, parent, whole = subtract(beams.verts, self._shadow(on, occ, d, source),
+                verts, parent, whole = subtract(beams.verts,
+                                                self._shadow(on, occ, d, source, g),
                                                 self.area_tol)
                 beams = beams.take(parent, verts)
                 d = d[parent]
@@ -245,7 +324,7 @@ class _Tracer:
             rows = np.flatnonzero(near)
             rest = np.flatnonzero(~near)
             verts, parent, whole = subtract(beams.verts[rows],
-                                            self._shadow(on, occ, d[rows], source),
+                                            self._shadow(on, occ, d[rows], source, g[rows]),
                                             self.area_tol)
             parent = rows[parent]
             beams = _Beams.join([beams.take(rest), beams.take(parent, verts)]) or \
@@ -259,10 +338,12 @@ class _Tracer:
     def first_bounce(self, q: int) -> _Beams:
         """Order 1 on plate ``q``: the plate as the radar sees it."""
         d0 = -self.r_hat
-        lit = np.flatnonzero(np.abs(d0 @ self.p.normal[q]) > EDGE_ON_COS)
+        n_q = self._at(self.p.normal[:, q], self.geo)
+        lit = np.flatnonzero(np.abs((d0 * n_q).sum(axis=1)) > EDGE_ON_COS)
         poly = self.p.polygons[q]
-        beams = _Beams(lit, np.broadcast_to(poly, (len(lit),) + poly.shape).copy(), d0[lit],
-                       np.zeros(len(lit)), self.receive[lit].copy())
+        verts = np.broadcast_to(poly[0], (len(lit),) + poly.shape[1:]).copy() if self.one \
+            else poly[self.geo[lit]]
+        beams = _Beams(lit, verts, d0[lit], np.zeros(len(lit)), self.receive[lit].copy())
         beams, intact = self._unshadowed(beams, q, beams.d, None)
         seen = np.zeros(len(self.r_hat), dtype=bool)
         seen[beams.dirs[intact]] = True
@@ -272,37 +353,42 @@ class _Tracer:
     def next_bounce(self, beams: _Beams, p_src: int, q: int) -> _Beams | None:
         """The beams on plate ``p_src`` reflected and carried to plate ``q``."""
         p = self.p
-        n, h = p.normal[p_src], p.offset_m[p_src]
-        nd = beams.d @ n
+        g = self.geo[beams.dirs]
+        n, h = self._at(p.normal[:, p_src], g), self._at(p.offset_m[:, p_src], g)
+        nd = (beams.d * n).sum(axis=1)
         d = beams.d - 2.0 * nd[:, None] * n
         # the reflected beam leaves into the half-space it came from, -sign(n̂·d̂_in)
-        rows = np.flatnonzero((np.abs(d @ p.normal[q]) > EDGE_ON_COS)
-                              & self._on_side(p_src, q, -np.sign(nd)))
+        rows = np.flatnonzero(
+            (np.abs((d * self._at(p.normal[:, q], g)).sum(axis=1)) > EDGE_ON_COS)
+            & self._on_side(p_src, q, -np.sign(nd), g))
         if len(rows) == 0:
             return None
-        d = d[rows]
-        a_m, b_m, _ = self._map(p_src, q, d)
+        d, g_r = d[rows], g[rows]
+        a_m, b_m, _ = self._map(p_src, q, d, g_r)
         src = beams.verts[rows]
         verts = np.stack([a_m[:, None, 0, 0] * src[..., 0] + a_m[:, None, 0, 1] * src[..., 1],
                           a_m[:, None, 1, 0] * src[..., 0] + a_m[:, None, 1, 1] * src[..., 1]],
                          axis=2) + b_m[:, None, :]
         # the part of plate q that lies ahead of the source plate along d̂ (u_src > tol), and
         # inside plate q's edges
-        a_s, c_s = self._depth(q, p_src, d)
+        a_s, c_s = self._depth(q, p_src, d, g_r)
         verts, keep = clip(verts, a_s, c_s - self.line_tol, self.area_tol)
-        rows, d = rows[keep], d[keep]
-        for alpha, gamma in zip(p.edge_alpha[q], p.edge_gamma[q], strict=True):
+        rows, d, g_r = rows[keep], d[keep], g_r[keep]
+        alphas, gammas = p.edge_alpha[q], p.edge_gamma[q]   # (G, K, 2), (G, K)
+        for i in range(alphas.shape[1]):
             if len(rows) == 0:
                 return None
             m = len(rows)
-            verts, keep = clip(verts, np.broadcast_to(alpha, (m, 2)), np.full(m, gamma),
-                               self.area_tol)
-            rows, d = rows[keep], d[keep]
+            alpha = np.broadcast_to(alphas[0, i], (m, 2)) if self.one else alphas[g_r, i]
+            gamma = np.full(m, gammas[0, i]) if self.one else gammas[g_r, i]
+            verts, keep = clip(verts, alpha, gamma, self.area_tol)
+            rows, d, g_r = rows[keep], d[keep], g_r[keep]
         if len(rows) == 0:
             return None
         e = beams.e[rows]
-        e_out = -e + 2.0 * (e @ n)[:, :, None] * n
-        c_out = beams.c[rows] + 2.0 * nd[rows] * h
+        n_r = self._sel(n, rows)
+        e_out = -e + 2.0 * (e * n_r[:, None, :]).sum(axis=2)[:, :, None] * n_r[:, None, :]
+        c_out = beams.c[rows] + 2.0 * nd[rows] * self._sel(h, rows)
         out = _Beams(beams.dirs[rows], verts, d, c_out, e_out)
         return self._unshadowed(out, q, d, p_src)[0]
 
@@ -310,11 +396,11 @@ class _Tracer:
         """Add the PO radiation of the footprints ``beams`` on plate ``q`` to ``sums``
         (N, F, bucket, rx, tx), where the radar sees them (always at order 1)."""
         p = self.p
-        n = p.normal[q]
         if order > 1:
             r = self.r_hat[beams.dirs]
-            lit_normal_sign = -np.sign(beams.d @ n)
-            beams = beams.take(np.flatnonzero(lit_normal_sign * (r @ n) > 0.0))
+            n = self._at(p.normal[:, q], self.geo[beams.dirs])
+            lit_normal_sign = -np.sign((beams.d * n).sum(axis=1))
+            beams = beams.take(np.flatnonzero(lit_normal_sign * (r * n).sum(axis=1) > 0.0))
             if beams.count == 0:
                 return
             whole = self.seen_whole.get(q)
@@ -329,9 +415,11 @@ class _Tracer:
                 if beams is None:
                     return
         self.pieces += beams.count
+        g = self.geo[beams.dirs]
+        n = self._at(p.normal[:, q], g)
         w = self.r_hat[beams.dirs] - beams.d              # (M, 3)
-        w_plane = w @ p.basis[q]                          # (M, 2): in-plane part of r̂ − d̂
-        path = (w @ p.origin_m[q]) - beams.c              # (M,) m
+        w_plane = (w[:, :, None] * self._at(p.basis[:, q], g)).sum(axis=1)  # in-plane r̂ − d̂
+        path = (w * self._at(p.origin_m[:, q], g)).sum(axis=1) - beams.c   # (M,) m
         orientation = np.sign(signed_area(beams.verts))
         pol = polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs])
         bucket = order_bucket(order)
@@ -339,22 +427,30 @@ class _Tracer:
         step = max(1, (1 << 21) // max(1, beams.count * beams.verts.shape[1]))
         for f0 in range(0, len(self.k), step):
             k = self.k[f0:f0 + step]
-            g = k[None, :, None] * w_plane[:, None, :]                    # (M, F, 2)
-            integral = polygon_phase_integral(beams.verts, g) * orientation[:, None]
+            gk = k[None, :, None] * w_plane[:, None, :]                   # (M, F, 2)
+            integral = polygon_phase_integral(beams.verts, gk) * orientation[:, None]
             amp = (-1j * k / math.sqrt(4.0 * math.pi))[None, :] \
                 * np.exp(1j * k[None, :] * path[:, None]) * integral
             contrib = amp[:, :, None, None] * pol[:, None, :, :]          # (M, F, 2, 2)
             np.add.at(sums[:, f0:f0 + step, bucket], beams.dirs, contrib)
 
 
-def trace_block(parts: PlanarParts, r_hat: np.ndarray, theta_hat: np.ndarray,
+def trace_block(parts: PlanarParts | PartsRows, r_hat: np.ndarray, theta_hat: np.ndarray,
                 phi_hat: np.ndarray, k: np.ndarray, max_bounces: int,
-                counters: dict | None = None) -> np.ndarray:
-    """Raw PO sums S (N, F, bucket, rx, tx), m, of the directions r̂ (N, 3) at wavenumbers k."""
-    tracer = _Tracer(parts, r_hat, theta_hat, phi_hat, k)
+                counters: dict | None = None, geo: np.ndarray | None = None) -> np.ndarray:
+    """Raw PO sums S (N, F, bucket, rx, tx), m, of the directions r̂ (N, 3) at wavenumbers k.
+
+    ``parts``: one target's planar parts, or G targets of one topology (:class:`PartsRows`)
+    with ``geo`` (N,) the target each direction looks at."""
+    rows = parts if isinstance(parts, PartsRows) else PartsRows.stack([parts])
+    if geo is None:
+        if rows.n_rows != 1:
+            raise ValueError("geo is required with several targets")
+        geo = np.zeros(len(r_hat), dtype=np.int64)
+    tracer = _Tracer(rows, geo, r_hat, theta_hat, phi_hat, k)
     sums = np.zeros((len(r_hat), len(k), N_BUCKETS, 2, 2), dtype=np.complex128)
     beams = {}
-    for q in range(parts.n_parts):
+    for q in range(rows.n_parts):
         b = tracer.first_bounce(q)
         if b.count:
             tracer.radiate(b, q, 1, sums)
@@ -362,7 +458,7 @@ def trace_block(parts: PlanarParts, r_hat: np.ndarray, theta_hat: np.ndarray,
     for order in range(2, max_bounces + 1):
         arriving: dict[int, list[_Beams]] = {}
         for p_src, b in beams.items():
-            for q in range(parts.n_parts):
+            for q in range(rows.n_parts):
                 if tracer.same_plane[p_src, q]:
                     continue
                 out = tracer.next_bounce(b, p_src, q)

@@ -197,9 +197,43 @@ def planar_parts(vertices_m: np.ndarray, faces: np.ndarray,
                        int(max(face_of) + 1))
 
 
+#: A part crosses another part's plane when its vertices lie on both sides of it by more than
+#: this × the mesh size.
+CROSSING_REL_TOL = 1e-6
+
+
+def crossing_pairs(parts: PlanarParts) -> list[tuple[int, int]]:
+    """(a, b) pairs where part b passes through the plane of part a (not one plane): vertices
+    of b on both sides of it by more than :data:`CROSSING_REL_TOL` × size.
+
+    Plates that meet along edges (every trihedral, zero-thickness or thick slabs) only touch
+    each other's planes. A crossing comes, e.g., from coplanar faces merged across another
+    plate: three overlapping CadQuery boxes, whose floor face runs on under the walls. The beam
+    tracer gives a wrong triple bounce on such a target (found 2026-12-21: 14.4 dBsm against
+    the rays' 23.9 at l = 0.1 m; not yet explained), so it is refused there and ``auto`` takes
+    the rays."""
+    tol = CROSSING_REL_TOL * parts.size_m
+    out = []
+    for b, poly in enumerate(parts.polygons):
+        pts = parts.origin_m[b] + poly @ parts.basis[b].T
+        dist = pts @ parts.normal.T - parts.offset_m[None, :]          # (K_b, P)
+        lo, hi = dist.min(axis=0), dist.max(axis=0)
+        for a in np.flatnonzero((lo < -tol) & (hi > tol)):
+            if parts.face[a] != parts.face[b]:
+                out.append((int(a), b))
+    return out
+
+
 def check_part_count(parts: PlanarParts, max_parts: int) -> None:
-    """Refuse a mesh with more convex planar parts than the beam engine is meant for."""
+    """Refuse a mesh the beam engine is not meant for: more convex planar parts than
+    ``max_parts``, or a plate part that passes through another's plane
+    (:func:`crossing_pairs`)."""
     if parts.n_parts > max_parts:
         raise InputError("--method", f"beams needs a target of at most {max_parts} flat convex "
                          "plate parts (a free-form surface has one per triangle): use rays",
                          f"{parts.n_parts} parts in {parts.n_faces} planar faces")
+    crossing = crossing_pairs(parts)
+    if crossing:
+        raise InputError("--method", "beams cannot yet take plates that pass through another "
+                         "plate's plane (e.g. overlapping boxes whose faces merge across a "
+                         "wall): use rays", f"{len(crossing)} crossing part pair(s)")

@@ -394,3 +394,84 @@ def _solve_shared(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     s_sel = s_order[:, :, [o - 1 for o in sel]].sum(axis=2)
     counters["seconds"] = time.perf_counter() - t0
     return SlotSolution(s_order, s_sel, np.array(plan.n_rays), counters), redo
+
+
+def realization_method(faces, method: str = "auto", free_form: bool = False) -> str:
+    """The engine ("rays" or "beams") that solves realizations of the mesh topology ``faces``.
+
+    ``auto``: the exact beam engine (:mod:`rcs_solver.beams_batch`) where the realizations are
+    flat plates, at most :data:`rcs_solver.beams.MAX_PARTS` triangles each (a trihedral of
+    :func:`geometry.fast_mesh.trihedral_mesh` has 3) and not a faceted free-form surface
+    (``free_form``: plate bow, flatness, roughness); rays otherwise. ``beams`` where that does
+    not hold is refused (:class:`InputError` naming ``--method``).
+    """
+    from rcs_solver.api import validate_method
+    from rcs_solver.beams import MAX_PARTS
+
+    method = validate_method(method)
+    if method == "rays":
+        return "rays"
+    n_tri = len(np.asarray(faces))
+    if free_form or n_tri > MAX_PARTS:
+        if method == "beams":
+            why = ("the plate defects (bow, flatness, roughness, seam gaps) are solved on fine "
+                   "meshes of curved plates" if free_form
+                   else f"these realizations have {n_tri} triangles, beyond {MAX_PARTS}")
+            raise InputError("--method", f"beams takes flat-plate reflectors only, and {why}; "
+                             "use rays or auto", "beams")
+        return "rays"
+    return "beams"
+
+
+def solve_realizations(scene: SlotScene, vertices_m, freq_hz, theta_rad, phi_rad, *,
+                       targets=None, method: str = "rays",
+                       rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
+                       max_bounces: int = DEFAULT_MAX_BOUNCES, orders=None,
+                       max_rays_per_batch: int | None = None) -> SlotSolution:
+    """Monostatic S of realization ``targets[j]`` (rows of ``vertices_m``, (G, V, 3) m in their
+    reflector frames, the topology of ``scene.faces``) from ``(theta_rad[j], phi_rad[j])``.
+
+    ``targets`` default: one direction per realization (``arange``), or all 0 with one
+    realization. ``method`` "rays" (or "auto", resolved by :func:`realization_method`):
+    groups of ``scene.n_slots`` realizations are loaded into the slot scene in turn and solved
+    by :func:`solve_slots`; "beams": all at once by
+    :func:`rcs_solver.beams_batch.solve_beams_pairs` (exact; the scene is not used). Either way
+    the result is that of standalone solves; ``stats["method"]`` names the engine.
+    """
+    verts = np.asarray(vertices_m, dtype=np.float64)
+    if verts.ndim == 2:
+        verts = verts[None]
+    theta = np.atleast_1d(np.asarray(theta_rad, float)).ravel()
+    phi = np.atleast_1d(np.asarray(phi_rad, float)).ravel()
+    n = len(theta)
+    if targets is None:
+        targets = np.zeros(n, np.int64) if len(verts) == 1 else np.arange(n)
+    targets = np.atleast_1d(np.asarray(targets, dtype=np.int64)).ravel()
+    engine = realization_method(scene.faces, method)
+    if engine == "beams":
+        from rcs_solver.beams_batch import solve_beams_pairs
+
+        s_order, s_sel, stats = solve_beams_pairs(verts, scene.faces, freq_hz, theta, phi,
+                                                  targets, max_bounces=max_bounces,
+                                                  orders=orders)
+        stats.update(rays=0, isolated_resolves=0, method="beams")
+        return SlotSolution(s_order, s_sel, np.zeros(n, dtype=np.int64), stats)
+    settings = {"rays_per_wavelength": rays_per_wavelength, "max_bounces": max_bounces,
+                "orders": orders, "max_rays_per_batch": max_rays_per_batch}
+    used = np.unique(targets)
+    out = None
+    for g0 in range(0, len(used), scene.n_slots):
+        group = used[g0:g0 + scene.n_slots]
+        rows = np.flatnonzero(np.isin(targets, group))
+        scene.set_vertices(verts[group])
+        slot_of = np.searchsorted(group, targets[rows])
+        sol = solve_slots(scene, freq_hz, slot_of, theta[rows], phi[rows], **settings)
+        if out is None:
+            out = SlotSolution(np.zeros((n,) + sol.S_order.shape[1:], complex),
+                               np.zeros((n,) + sol.S.shape[1:], complex),
+                               np.zeros(n, dtype=np.int64), {})
+        out.S_order[rows], out.S[rows], out.n_rays[rows] = sol.S_order, sol.S, sol.n_rays
+        for key, value in sol.stats.items():
+            out.stats[key] = out.stats.get(key, 0) + value
+    out.stats["method"] = "rays"
+    return out
