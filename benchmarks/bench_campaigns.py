@@ -11,7 +11,9 @@ CPUs // N) started here on 127.0.0.1 beforehand (their start is not timed). Then
 the three stores (largest relative difference of every loss factor) and records the load
 average before and after every run. ``--tolerance`` adds ``cornercal tolerance --leg 0.1
 --families dihedral,dihedral_common,leg,orientation`` (the table of spreads)
-in-process and with ``--workers N``.
+in-process and with ``--workers N``. ``--method rays|beams|auto`` (default auto: the exact
+beam engine for these flat-plate campaigns, issue 21) is passed to both commands; run it once
+with ``--method rays`` and once without to compare the engines.
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--tolerance", action="store_true")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--method", choices=("rays", "beams", "auto"), default="auto")
     args = ap.parse_args()
     from rcs_solver.variant import usable_cpu_count
     from validation.montecarlo import store
@@ -91,8 +94,9 @@ def main() -> None:
     threads = max(1, usable_cpu_count() // n)
     tmp = Path(tempfile.mkdtemp(prefix="bench_campaigns."))
     mc = [BIN / "cornercal", "montecarlo", "--realizations", str(args.realizations), "--leg",
-          "0.1", "--sigma-dihedral-deg", "0.2", "--seed", "1", "--json", "--no-progress"]
-    record: dict = {"realizations": args.realizations, "workers": n,
+          "0.1", "--sigma-dihedral-deg", "0.2", "--seed", "1", "--json", "--no-progress",
+          "--method", args.method]
+    record: dict = {"realizations": args.realizations, "workers": n, "method": args.method,
                     "threads_per_worker": threads, "usable_cpus": usable_cpu_count()}
     try:
         runs = {}
@@ -121,7 +125,8 @@ def main() -> None:
         if args.tolerance:
             tol = [BIN / "cornercal", "tolerance", "--leg", "0.1", "--band", "76-77",
                    "--loss-budget-db", "1", "--confidence", "0.99", "--json", "--no-progress",
-                   "--families", "dihedral,dihedral_common,leg,orientation"]  # spreads
+                   "--families", "dihedral,dihedral_common,leg,orientation",  # spreads
+                   "--method", args.method]
             t = {"in_process": timed(tol), f"workers_{n}": timed([*tol, "--workers", str(n)])}
             recs = {k: json.loads(v.pop("stdout"))[0] for k, v in t.items()}
             keys = ("sigma_dihedral_deg", "sigma_dihedral_common_deg", "sigma_leg_mm",

@@ -41,7 +41,7 @@ def test_lorden_threshold_bounds_the_false_alarm_rate():
     assert rate < 0.01 + 4 * np.sqrt(0.01 / lam.size)
 
 
-@pytest.mark.slow  # 13 s on a 2-vCPU VM (2 × 2000 simulated streams): nightly
+@pytest.mark.slow  # 13 s on a 2-vCPU VM (2 × 2000 simulated streams): not in ./run.sh quick
 def test_calibrated_threshold_gives_the_chosen_false_alarm_probability():
     """h calibrated for P(alarm within 50 targets | healthy) = 0.05 on 2000 streams; on 2000
     independent streams the observed probability is 0.05 within 4 SE (binomial SE of both the

@@ -22,7 +22,6 @@ from validation.montecarlo.tolerance import (
 )
 
 
-@pytest.mark.slow  # 32 s on a 2-vCPU VM: nightly; the search's own checks stay in the default run
 def test_direct_monte_carlo_confirms_the_confidence_at_the_reported_tolerance():
     """An independent campaign (other seed, the campaign's own solver path) at the reported
     tolerance is within budget with the stated confidence.
@@ -84,7 +83,6 @@ def _go_threshold_rad(z_theta: float, z_phi: float, thr: float, leg_m: float) ->
     return math.inf if excess(top) >= 0 else brentq(excess, 0.0, top, xtol=1e-12)
 
 
-@pytest.mark.slow  # 23 s on a 2-vCPU VM: nightly; the search's own checks stay in the default run
 def test_triple_bounce_tolerances_follow_the_closed_laws_on_the_same_draws():
     """σ* of the triple bounce against the laws evaluated on the very same standard normals.
 

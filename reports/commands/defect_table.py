@@ -196,7 +196,7 @@ def _out_format(out: str | None) -> str | None:
 def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, seed,
                      rays_per_wavelength, band_points, defects, corr_mm, classes, combined,
                      json_out, out, no_progress, leg_mode, conservative,
-                     engine=None) -> None:
+                     engine=None, method="auto") -> None:
     """``cornercal tolerance`` without ``--families``: parse, run, print and write.
 
     ``engine``: a context-manager factory (``engine_for(workers, scheduler)``) around the
@@ -242,7 +242,7 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
         confidence=confidence, realizations=0 if realizations is None else realizations,
         seed=seed, band_points=band_points, defects=names, corr_m=corr_mm * 1e-3,
         classes=classes, combined=combined,
-        rays_per_wavelength=rays_per_wavelength).validate()
+        rays_per_wavelength=rays_per_wavelength, method=method).validate()
     import contextlib
 
     from reports.commands.tolerance_cmd import ProgressBars

@@ -98,6 +98,10 @@ def register(app: typer.Typer) -> None:
                  "the road's (default: config [estimation].calibration_patterns)")] = None,
         seed: Annotated[int, typer.Option("--seed", help="seed of every random draw")] = 0,
         out: Annotated[Path | None, typer.Option("--out", help="designs.csv")] = None,
+        method: Annotated[str | None, typer.Option(
+            "--method", help="engine of the reflector patterns: auto (= beams, exact polygon "
+            "beams: the reflectors are flat plates), beams or rays; default: the config's "
+            "[reflectors].method")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
         no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
         workers: WorkersOpt = None,
@@ -129,7 +133,9 @@ def register(app: typer.Typer) -> None:
             raise InputError("--calibration-patterns", "must be 1 … 256", calibration_patterns)
         if seed < 0:
             raise InputError("--seed", "must be >= 0", seed)
-        cfg = load_config(config, {})
+        if method is not None and method not in ("auto", "beams", "rays"):
+            raise InputError("--method", "must be one of auto, beams, rays", method)
+        cfg = load_config(config, {} if method is None else {("reflectors", "method"): method})
         for d in spacings:
             if d > max_km * 1e3:
                 raise InputError("--spacing-m", f"at most --max-km ({max_km:g} km): else no "

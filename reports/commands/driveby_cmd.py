@@ -40,7 +40,7 @@ def _finite_or_none(v):
     return float(v) if v is not None and math.isfinite(v) else None
 
 
-def overrides_from_options(km, q, propagation, leg, spacing_m, lane) -> dict:
+def overrides_from_options(km, q, propagation, leg, spacing_m, lane, method=None) -> dict:
     """The CLI's overrides as {(table, key): SI value}, each checked (InputError names it)."""
     out = {}
 
@@ -66,6 +66,10 @@ def overrides_from_options(km, q, propagation, leg, spacing_m, lane) -> dict:
                                              "must be 1 … 100000 m")
     if lane is not None:
         out[("car", "lane")] = int(lane)
+    if method is not None:
+        if method not in ("auto", "beams", "rays"):
+            raise InputError("--method", "must be one of auto, beams, rays", method)
+        out[("reflectors", "method")] = method
     return out
 
 
@@ -104,6 +108,10 @@ def register(app: typer.Typer) -> None:
         spacing_m: Annotated[float | None, typer.Option(
             "--spacing-m", help="reflector spacing in m")] = None,
         lane: Annotated[int | None, typer.Option("--lane", help="1 = next to the ESL")] = None,
+        method: Annotated[str | None, typer.Option(
+            "--method", help="engine of the reflector patterns: auto (= beams, exact polygon "
+            "beams: the reflectors are flat plates), beams or rays; default: the config's "
+            "[reflectors].method")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print the summary as JSON")] = False,
         no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
         workers: WorkersOpt = None,
@@ -120,7 +128,7 @@ def register(app: typer.Typer) -> None:
         if out.suffix != ".nc":
             raise InputError("--out", "a netCDF file name ending in .nc", str(out))
         cfg = load_config(config, overrides_from_options(km, q, propagation, leg, spacing_m,
-                                                         lane))
+                                                         lane, method))
         check_writable(out)
         from validation.driveby import health, simulate
         from validation.driveby.road import build_scene
@@ -162,6 +170,7 @@ def register(app: typer.Typer) -> None:
             "seed": seed,
             "interp_error_db_max": ds.attrs.get("interp_error_db_max"),
             "rays_per_wavelength": ds.attrs.get("rays_per_wavelength"),
+            "method": ds.attrs.get("method"),
             "rays_per_wavelength_rule": ds.attrs.get("rays_per_wavelength_rule"),
             "seconds": time.perf_counter() - t0,
         }

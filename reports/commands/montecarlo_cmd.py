@@ -85,6 +85,10 @@ def montecarlo(
         "1,2,3,4", "--orders",
         help="bounce orders summed into the RCS (3: the triple bounce alone, closest to the "
              "seed's geometric-optics formulas)"),
+    method: str = typer.Option(
+        "auto", "--method", help="engine: rays, beams (exact polygon beams, flat plates) or "
+        "auto (beams unless plate defects make the plates curved). The store's 'method' and "
+        "the JSON say which ran."),
     json_out: bool = typer.Option(False, "--json", help="print the fits as JSON"),
     no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
     workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
@@ -127,6 +131,7 @@ def montecarlo(
         **plate_kw,
         polarization=polarization.upper(), rays_per_wavelength=rays_per_wavelength,
         orders=",".join(o.strip() for o in orders.split(",")), chunk_size=chunk_size,
+        method=method,
     ).validate()
     store.check(Path(out), config)  # another campaign's store: refused before any cluster
 
@@ -169,6 +174,7 @@ def montecarlo(
         typer.echo(json.dumps({"out": str(out), "seed": seed,
                                "fingerprint": ds.attrs["fingerprint"],
                                "sigma_ideal_m2": ds.attrs.get("sigma_ideal_m2"),
+                               "method": ds.attrs.get("method", config.engine()),
                                "elapsed_s": ds.attrs.get("elapsed_s"), "fits": fits}, indent=2))
         return
     typer.echo(f"{out}: {config.realizations} realizations, seed {seed}, "

@@ -230,6 +230,10 @@ def tolerance(
     out: str = typer.Option(None, "--out", help="write the table to a .csv or .md file (an "
                             "existing file is replaced only if cornercal wrote it)"),
     no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
+    method: str = typer.Option(
+        "auto", "--method", help="engine of the flat-plate rows (orientation, legs, dihedral): "
+        "rays, beams (exact polygon beams) or auto (= beams); bowed, rough or gapped plates "
+        "are solved by rays whatever it says. Each record's 'method' says which ran."),
     workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
     scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
@@ -247,7 +251,7 @@ def tolerance(
                          defects=defects, corr_mm=corr_mm, classes=classes, combined=combined,
                          json_out=json_out, out=out, no_progress=no_progress,
                          leg_mode=leg_mode, conservative=conservative,
-                         engine=lambda: engine_for(workers, scheduler))
+                         engine=lambda: engine_for(workers, scheduler), method=method)
         return
     if defects is not None:
         raise InputError("--defects", "cannot be combined with --families (the legacy table)",
@@ -262,7 +266,7 @@ def tolerance(
         band_points=band_points,
         families=tuple(f.strip() for f in families.split(",") if f.strip()),
         leg_mode=leg_mode, conservative=conservative, verify=verify,
-        rays_per_wavelength=rays_per_wavelength).validate()
+        rays_per_wavelength=rays_per_wavelength, method=method).validate()
 
     bars = ProgressBars(enabled=not no_progress)
     try:

@@ -98,16 +98,18 @@ def _directions(frame, offsets):
     return np.array(th), np.array(ph)
 
 
-def _solve_dirs(mesh, freqs, theta, phi, rpw):
-    """σ_VV (n_dir, n_freq), m², one direction at a time over all frequencies."""
+def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays"):
+    """σ_VV (n_dir, n_freq), m², one direction at a time over all frequencies, by the engine
+    ``method`` ("rays" or "beams", already resolved)."""
     import numpy as np
 
-    from rcs_solver import solve
+    from rcs_solver.api import solve_method
+    from rcs_solver.dataset import total_amplitude
 
     out = np.empty((len(theta), len(freqs)))
     for i, (t, p) in enumerate(zip(theta, phi, strict=True)):
-        ds = solve(mesh, freqs, [t], [p], rays_per_wavelength=rpw)
-        out[i] = ds.sigma_m2.values[:, 0, 0, 0, 0]
+        sol = solve_method(mesh, freqs, [t], [p], method=method, rays_per_wavelength=rpw)
+        out[i] = np.abs(total_amplitude(sol.s_order, sol.orders)[:, 0, 0, 0, 0]) ** 2
     return out
 
 
@@ -360,7 +362,7 @@ def part_kind(measured: dict, target: str | None) -> str:
 def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget_db: float,
                 window_deg: float, band_points: int = 3, rays_per_wavelength: float = 10.0,
                 target: str | None = None, drawing: dict | None = None,
-                advice_limits: str = "table") -> dict:
+                advice_limits: str = "table", method: str = "auto") -> dict:
     """Measure, solve, compare: the sign-off record (SI inside, report units in the record)."""
     import numpy as np
 
@@ -378,10 +380,15 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
     offsets = window_offsets(window_deg)
     th_p, ph_p = _directions(measured["edges"], offsets)
     th_0, ph_0 = _directions(np.eye(3), offsets)
-    sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength)
+    from rcs_solver.api import resolve_method
+
+    # the engine that takes the part (auto: beams for flat plates, rays for a bowed or rough
+    # one) solves the perfect reference too, so that the loss has no engine difference in it
+    engine, _ = resolve_method(mesh, method)
+    sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength, engine)
     square = kind == "square-trihedral"
     sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3, square=square), freqs, th_0, ph_0,
-                          rays_per_wavelength)
+                          rays_per_wavelength, engine)
     loss = sig_part / sig_ref
     worst = float(loss.min())
     worst_db = 10 * math.log10(max(worst, 1e-30))
@@ -404,7 +411,7 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
             "mesh": str(mesh_path), "leg_m": leg_m,
             "band_ghz": [lo / 1e9, hi / 1e9], "freqs_ghz": (freqs / 1e9).tolist(),
             "loss_budget_db": budget_db, "window_deg": window_deg,
-            "rays_per_wavelength": rays_per_wavelength,
+            "rays_per_wavelength": rays_per_wavelength, "method": engine,
             "directions": [{"offset_deg": math.degrees(o), "azimuth_deg": math.degrees(a)}
                            for o, a in offsets],
             "loss_db": (10 * np.log10(np.maximum(loss, 1e-30))).tolist(),
@@ -511,7 +518,12 @@ def verify(
     band_points: Annotated[int, typer.Option(
         "--band-points", help="Frequencies across the band, edges included.")] = 3,
     rays_per_wavelength: Annotated[float, typer.Option(
-        "--rays-per-wavelength", help="Solver ray density.")] = 10.0,
+        "--rays-per-wavelength", help="Solver ray density (rays only).")] = 10.0,
+    method: Annotated[str, typer.Option(
+        "--method", help="Engine: auto (beams, exact polygon beams, for a part of flat plates; "
+                         "rays for a bowed, wavy or rough one), beams or rays. The perfect "
+                         "reference is solved by the same engine; the JSON's 'method' says "
+                         "which.")] = "auto",
     drawing_tolerance: Annotated[list[str] | None, typer.Option(
         "--drawing-tolerance", help="A drawing's dimensional tolerance, KEY=VALUE+UNIT "
                                     "(repeatable or comma list; keys leg, dihedral, flatness, "
@@ -547,12 +559,15 @@ def verify(
         raise InputError("--advice-limits", f"must be one of {', '.join(ADVICE_MODES)}",
                          advice_limits)
     drawing = parse_drawing_tolerances(drawing_tolerance)
+    from rcs_solver.api import validate_method
+
+    validate_method(method)
     if report is not None:
         from reports.atomic import check_out_dir
 
         check_out_dir(report, "--report")
     record = verify_part(mesh, unit, leg, band_hz, loss_budget_db, window_deg, band_points,
-                         rays_per_wavelength, target, drawing, advice_limits)
+                         rays_per_wavelength, target, drawing, advice_limits, method)
     if report is not None:
         write_report(record, report)
         typer.echo(f"wrote {report}/index.html", err=True)

@@ -21,7 +21,10 @@ Tables (units in brackets; defaults in ``presets/appendix-a.toml``):
   solver's tube integral is exact for the linear phase over a tube's footprint on a flat plate,
   so the ray-grid error comes from the tubes cut by plate edges and scales as Δ/l — the same
   Δ/l keeps the relative error of l = 0.1 m at 10 rays/λ, ±0.3 % of σ, at every leg, and a
-  solve costs ∝ l² (directions of the λ/(4l) grid) instead of ∝ l⁴)];
+  solve costs ∝ l² (directions of the λ/(4l) grid) instead of ∝ l⁴)], method (auto | beams |
+  rays: the engine of the patterns; auto = beams, the exact polygon-beam engine, since every
+  manufactured reflector is a trihedral of flat plates; rays_per_wavelength then does not
+  apply);
 - ``[radar]``: preset (a ``cornercal size`` preset or TOML file), height [length | auto],
   frame_rate [frequency], azimuth_fov, elevation_fov [angle | auto: the preset's scan],
   detection_range [length | auto], polarization (V | H), false_alarm_probability, health
@@ -77,6 +80,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "n_patterns": ("i", 1, 256),
         "pattern_step": ("qa", "angle", math.radians(0.01), math.radians(5.0)),
         "rays_per_wavelength": ("na", 2.0, 40.0),
+        "method": ("s", ("auto", "beams", "rays")),
     },
     "radar": {
         "preset": ("s*",),

@@ -30,7 +30,8 @@ errors and differ only in the legs.
   road's: its few manufactured reflectors against the population the estimator assumes).
 - ``angular_tolerance_deg`` / ``linear_tolerance_mm``: the ISO 2768-1 limits the class gives
   this leg (null for class none); ``rays_per_wavelength``: the solver density of its patterns
-  (the preset's ``"auto"``: spacing ∝ leg, :func:`reflectors.auto_rays_per_wavelength`).
+  (the preset's ``"auto"``: spacing ∝ leg, :func:`reflectors.auto_rays_per_wavelength`; used
+  only when ``method`` is rays); ``method``: the patterns' engine (beams by default).
 
 On a Dask campaign engine (``deploy --workers N`` / ``--scheduler``) the table's distinct
 patterns, then its designs, run as tasks (:func:`design_table`); in-process by default.
@@ -159,6 +160,7 @@ def evaluate_design(cfg, leg_m, spacing_m, tolerance_class, *, q_alarm, q_degrad
         "q_degraded": float(q_degraded),
         "usable_reflectors": int(n_t),
         "rays_per_wavelength": float(echoes.info["rays_per_wavelength"]),
+        "method": echoes.info.get("method", "rays"),
         "road_patterns": len(echoes.patterns),
         "calibration_patterns": len(echoes.calibration_patterns),
         "seed": int(seed),

@@ -185,32 +185,45 @@ def _mesh(m: Manufactured):
     return build_mesh(Trihedral(legs_m=m.legs_m, dihedral_errors_rad=m.dihedral_errors_rad))
 
 
-def solve_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
-                  rays_per_wavelength: float) -> Pattern:
-    """Solve S over the grid ``theta_rad × phi_rad`` (own frame, installation pose 0)."""
-    from rcs_solver import solve
+def pattern_engine(refl: dict) -> str:
+    """The engine of the patterns ("beams" or "rays"): ``[reflectors].method``, where auto
+    means beams (every manufactured reflector is a trihedral of three flat plates)."""
+    method = refl.get("method", "auto")
+    return "rays" if method == "rays" else "beams"
 
-    ds = solve(_mesh(m), freq_hz, theta_rad, phi_rad, rays_per_wavelength=rays_per_wavelength)
-    s = ds["S"].isel(freq=0).transpose("theta", "phi", "rx", "tx").values
-    return Pattern(theta_rad, phi_rad, s, float(ds.attrs["solve_seconds"]))
+
+def solve_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
+                  rays_per_wavelength: float, method: str = "rays") -> Pattern:
+    """Solve S over the grid ``theta_rad × phi_rad`` (own frame, installation pose 0) with the
+    engine ``method`` (``rays_per_wavelength``: the rays' density; beams have none)."""
+    from rcs_solver.api import solve_method
+    from rcs_solver.dataset import total_amplitude
+
+    sol = solve_method(_mesh(m), freq_hz, theta_rad, phi_rad, method=method,
+                       rays_per_wavelength=rays_per_wavelength)
+    s = total_amplitude(sol.s_order, sol.orders)[0]              # (theta, phi, rx, tx)
+    return Pattern(theta_rad, phi_rad, s, float(sol.attrs["solve_seconds"]))
 
 
 def solve_directions(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
-                     rays_per_wavelength: float) -> np.ndarray:
+                     rays_per_wavelength: float, method: str = "rays") -> np.ndarray:
     """Direct solves of S (n, 2, 2) at scattered directions (one solver call each)."""
-    from rcs_solver import solve
+    from rcs_solver.api import solve_method
+    from rcs_solver.dataset import total_amplitude
 
     mesh = _mesh(m)
     out = []
     for th, ph in zip(np.atleast_1d(theta_rad), np.atleast_1d(phi_rad), strict=True):
-        ds = solve(mesh, freq_hz, [th], [ph], rays_per_wavelength=rays_per_wavelength)
-        out.append(ds["S"].isel(freq=0, theta=0, phi=0).transpose("rx", "tx").values)
+        sol = solve_method(mesh, freq_hz, [th], [ph], method=method,
+                           rays_per_wavelength=rays_per_wavelength)
+        out.append(total_amplitude(sol.s_order, sol.orders)[0, 0, 0])
     return np.array(out)
 
 
 def interpolation_error(pattern: Pattern, m: Manufactured, freq_hz: float,
                         rays_per_wavelength: float, rng: np.random.Generator,
-                        n_points: int = 8, floor_db: float = -20.0) -> dict:
+                        n_points: int = 8, floor_db: float = -20.0,
+                        method: str = "rays") -> dict:
     """Interpolated against directly solved co-polar σ (VV, HH) at random in-window points.
 
     Returns the max and rms |Δσ| in dB over points whose σ is within ``floor_db`` of the
@@ -219,7 +232,7 @@ def interpolation_error(pattern: Pattern, m: Manufactured, freq_hz: float,
     """
     th = rng.uniform(pattern.theta_rad[0], pattern.theta_rad[-1], n_points)
     ph = rng.uniform(pattern.phi_rad[0], pattern.phi_rad[-1], n_points)
-    direct = solve_directions(m, freq_hz, th, ph, rays_per_wavelength)
+    direct = solve_directions(m, freq_hz, th, ph, rays_per_wavelength, method)
     interp = pattern(th, ph)
     peak = float(np.max(np.abs(pattern.s[..., [0, 1], [0, 1]])))
     diffs = []

@@ -85,25 +85,26 @@ def health_profile(cfg, car_x_m: np.ndarray) -> np.ndarray:
     return q0 + (q1 - q0) * frac
 
 
-def pattern_key(m, freq_hz, th, ph, rpw) -> tuple:
-    """The cache key of one pattern: the manufactured reflector, frequency, grid, ray density."""
+def pattern_key(m, freq_hz, th, ph, rpw, method: str = "rays") -> tuple:
+    """The cache key of one pattern: the manufactured reflector, frequency, grid, ray density
+    and engine."""
     return (m, float(freq_hz), float(th[0]), float(th[-1]), int(th.size), float(ph[0]),
-            float(ph[-1]), int(ph.size), float(rpw))
+            float(ph[-1]), int(ph.size), float(rpw), str(method))
 
 
-def _pattern(m, freq_hz, th, ph, rpw, progress):
-    key = pattern_key(m, freq_hz, th, ph, rpw)
+def _pattern(m, freq_hz, th, ph, rpw, progress, method: str = "rays"):
+    key = pattern_key(m, freq_hz, th, ph, rpw, method)
     if key not in _PATTERN_CACHE:
         if progress:
             progress(f"solving a reflector pattern: {th.size} x {ph.size} directions, legs "
                      f"{', '.join(f'{v * 1e3:.2f}' for v in m.legs_m)} mm, dihedral errors "
                      f"{', '.join(f'{math.degrees(v):.3f}' for v in m.dihedral_errors_rad)} deg")
-        _PATTERN_CACHE[key] = reflectors.solve_pattern(m, freq_hz, th, ph, rpw)
+        _PATTERN_CACHE[key] = reflectors.solve_pattern(m, freq_hz, th, ph, rpw, method)
     return _PATTERN_CACHE[key]
 
 
 def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
-                 ctx: dict | None = None) -> dict:
+                 ctx: dict | None = None, method: str = "rays") -> dict:
     """One manufactured reflector's pattern, on an engine's worker: parameters in (legs m,
     dihedral errors rad, frequency Hz, the θ and φ grids rad, rays per λ), S out
     (``{"s": (n_θ, n_φ, 2, 2) complex, m; "solve_seconds"}``); the worker meshes it itself."""
@@ -111,7 +112,8 @@ def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
 
     _prepare_worker(ctx)
     m = reflectors.Manufactured(tuple(map(float, legs_m)), tuple(map(float, dihedral_errors_rad)))
-    pat = reflectors.solve_pattern(m, freq_hz, np.asarray(theta_rad), np.asarray(phi_rad), rpw)
+    pat = reflectors.solve_pattern(m, freq_hz, np.asarray(theta_rad), np.asarray(phi_rad), rpw,
+                                   method)
     return {"s": pat.s, "solve_seconds": pat.solve_seconds}
 
 
@@ -132,20 +134,20 @@ def solve_patterns(requests, progress=None, engine=None) -> int:
     if not getattr(eng, "distributed", False):
         return 0
     todo: dict = {}
-    for m, freq_hz, th, ph, rpw in requests:
-        key = pattern_key(m, freq_hz, th, ph, rpw)
+    for m, freq_hz, th, ph, rpw, method in requests:
+        key = pattern_key(m, freq_hz, th, ph, rpw, method)
         if key not in _PATTERN_CACHE and key not in todo:
-            todo[key] = (m, freq_hz, np.asarray(th), np.asarray(ph), rpw)
+            todo[key] = (m, freq_hz, np.asarray(th), np.asarray(ph), rpw, method)
     if not todo:
         return 0
     if progress:
         progress(f"solving {len(todo)} reflector patterns on {eng.name}")
     ctx = eng.worker_context()
     keys = list(todo)
-    items = [(m.legs_m, m.dihedral_errors_rad, f, th, ph, rpw, ctx)
-             for m, f, th, ph, rpw in todo.values()]
+    items = [(m.legs_m, m.dihedral_errors_rad, f, th, ph, rpw, ctx, method)
+             for m, f, th, ph, rpw, method in todo.values()]
     for i, out in eng.map_unordered(pattern_task, items):
-        _, _, th, ph, _ = todo[keys[i]]
+        _, _, th, ph, _, _ = todo[keys[i]]
         _PATTERN_CACHE[keys[i]] = reflectors.Pattern(th, ph, out["s"], out["solve_seconds"])
     return len(todo)
 
@@ -181,6 +183,7 @@ class Populations:
     step_rad: float
     rays_per_wavelength: float
     rays_rule: str
+    method: str  # the patterns' engine: "beams" or "rays"
     perfect: reflectors.Manufactured
     manufactured: list  # the road's pool
     calibration_manufactured: list  # the loss model's own population
@@ -190,10 +193,11 @@ class Populations:
     rng_interp: np.random.Generator
 
     def requests(self, freq_hz: float) -> list:
-        """Every pattern the drive needs: ``(m, freq_hz, θ grid, φ grid, rays per λ)``."""
+        """Every pattern the drive needs: ``(m, freq_hz, θ grid, φ grid, rays per λ,
+        engine)``."""
         own = [] if self.road_pool == "calibration" else self.calibration_manufactured
-        return [(m, freq_hz, self.theta_grid, self.phi_grid, self.rays_per_wavelength)
-                for m in [self.perfect, *self.manufactured, *own]]
+        return [(m, freq_hz, self.theta_grid, self.phi_grid, self.rays_per_wavelength,
+                 self.method) for m in [self.perfect, *self.manufactured, *own]]
 
 
 def populations(cfg, scene: road.Scene, seed: int, manufacturing_seed: int | None = None,
@@ -230,7 +234,8 @@ def populations(cfg, scene: road.Scene, seed: int, manufacturing_seed: int | Non
     rpw, rule = reflectors.rays_per_wavelength_for(refl_cfg, scene.freq_hz)
     leg = refl_cfg["leg"]
     perfect = reflectors.Manufactured((leg, leg, leg), (0.0, 0.0, 0.0))
-    return Populations(th_grid, ph_grid, step, rpw, rule, perfect, manufactured,
+    return Populations(th_grid, ph_grid, step, rpw, rule, reflectors.pattern_engine(refl_cfg),
+                       perfect, manufactured,
                        cal_manufactured, poses, pattern_id, road_pool, rng_interp)
 
 
@@ -263,18 +268,21 @@ def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
     pol = cfg["radar"]["polarization"]
     pop = populations(cfg, scene, seed, manufacturing_seed, calibration_seed, road_pool)
     th_grid, ph_grid, rpw = pop.theta_grid, pop.phi_grid, pop.rays_per_wavelength
+    method = pop.method
     manufactured, cal_manufactured = pop.manufactured, pop.calibration_manufactured
     poses, pattern_id, step = pop.poses, pop.pattern_id, pop.step_rad
     t0 = time.perf_counter()
     solve_patterns(pop.requests(scene.freq_hz), progress)  # on a Dask engine: all at once
     perfect = pop.perfect
-    nominal = _pattern(perfect, scene.freq_hz, th_grid, ph_grid, rpw, progress)
-    pool = [_pattern(m, scene.freq_hz, th_grid, ph_grid, rpw, progress) for m in manufactured]
+    nominal = _pattern(perfect, scene.freq_hz, th_grid, ph_grid, rpw, progress, method)
+    pool = [_pattern(m, scene.freq_hz, th_grid, ph_grid, rpw, progress, method)
+            for m in manufactured]
     cal_pool = pool if road_pool == "calibration" else [
-        _pattern(m, scene.freq_hz, th_grid, ph_grid, rpw, progress) for m in cal_manufactured]
+        _pattern(m, scene.freq_hz, th_grid, ph_grid, rpw, progress, method)
+        for m in cal_manufactured]
     # σ_ideal: the perfect reflector at boresight, same frequency and polarization (eq. 4.10)
     s_bore = reflectors.solve_directions(perfect, scene.freq_hz, [road.BORESIGHT_THETA_RAD],
-                                         [road.BORESIGHT_PHI_RAD], rpw)[0]
+                                         [road.BORESIGHT_PHI_RAD], rpw, method)[0]
     sigma_ideal = float(abs(s_bore[0, 0] if pol == "V" else s_bore[1, 1]) ** 2)
     solve_s = time.perf_counter() - t0
     info = {"pattern_theta_deg": f"{math.degrees(th_grid[0]):.3f}:{math.degrees(th_grid[-1]):.3f}"
@@ -282,12 +290,13 @@ def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
             "pattern_phi_deg": f"{math.degrees(ph_grid[0]):.3f}:{math.degrees(ph_grid[-1]):.3f}"
                                f" ({ph_grid.size} points)",
             "pattern_step_deg": math.degrees(step), "pattern_solve_seconds": solve_s,
-            "rays_per_wavelength": rpw, "rays_per_wavelength_rule": pop.rays_rule}
+            "rays_per_wavelength": rpw, "rays_per_wavelength_rule": pop.rays_rule,
+            "method": method}
     if measure_interpolation:
         if progress:
             progress("measuring the pattern interpolation error against direct solves")
         info.update(reflectors.interpolation_error(pool[0], manufactured[0], scene.freq_hz,
-                                                   rpw, pop.rng_interp))
+                                                   rpw, pop.rng_interp, method=method))
     frame, refl = road.in_view(scene)
     if frame.size == 0:
         from geometry.errors import InputError

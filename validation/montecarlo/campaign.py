@@ -81,6 +81,10 @@ class CampaignConfig:
     rays_per_wavelength: float = 10.0
     max_bounces: int = 5
     orders: str = "1,2,3,4"  # bounce orders summed into S ("3": the triple bounce alone)
+    # engine (issue 21): "auto" = the exact beam engine for flat-plate realizations, rays where
+    # plate defects make them curved; the engine that runs is in the fingerprint when it is
+    # beams (campaigns solved by rays keep the fingerprint they had before the option)
+    method: str = "auto"
     chunk_size: int = DEFAULT_CHUNK
     phi_vehicle_min_rad: float = field(default_factory=lambda: _vehicle_range()[0])
     phi_vehicle_max_rad: float = field(default_factory=lambda: _vehicle_range()[1])
@@ -142,7 +146,16 @@ class CampaignConfig:
             raise InputError("--orders", "takes bounce orders among 1, 2, 3, 4",
                              self.orders) from None
         validate_settings(self.rays_per_wavelength, self.max_bounces, orders)
+        self.engine()
         return self
+
+    def engine(self) -> str:
+        """The solver engine this campaign runs: "beams" or "rays" (``method`` resolved by
+        :func:`rcs_solver.campaign.realization_method`; plate defects make curved plates)."""
+        from rcs_solver.campaign import realization_method
+
+        return realization_method(np.zeros((3, 3)), self.method,
+                                  free_form=self.plate_defects().active)
 
     def active_sources(self) -> tuple[str, ...]:
         on = []
@@ -179,6 +192,9 @@ class CampaignConfig:
         if not self.plate_defects().active:  # campaigns without defects keep their fingerprint
             for key in ("bow_m", "flatness_m", "roughness_rq_m", "corr_m", "seam_gap_m"):
                 d.pop(key)
+        d.pop("method")
+        if self.engine() == "beams":  # rays campaigns keep the fingerprint they had
+            d["engine"] = "beams"
         return d
 
     def fingerprint(self) -> str:
@@ -262,30 +278,35 @@ class CampaignSolver:
 
     def __init__(self, config: CampaignConfig, variant: str | None = None):
         from geometry.fast_mesh import trihedral_mesh
-        from rcs_solver.campaign import SlotScene, default_slot_count, solve_slots
+        from rcs_solver.campaign import SlotScene, default_slot_count, solve_realizations
         from rcs_solver.variant import select_variant
 
         self.config = config
         self.variant = select_variant(variant)
-        self._solve_slots = solve_slots
+        self.method = config.engine()
+        self._solve = solve_realizations
         self._mesh = trihedral_mesh
         perfect = trihedral_mesh((config.leg_m,) * 3)
         self.faces = np.asarray(perfect.faces)
         v = np.asarray(perfect.vertices)
+        self.perfect_vertices_m = v
         r_nom = float(np.linalg.norm(v - 0.5 * (v.min(0) + v.max(0)), axis=1).max())
         self.single = SlotScene(self.faces, len(v), 1, r_nom * 1.0001)
         self.single.set_vertices(v[None])
         self.channel = (0, 0) if config.polarization == "VV" else (1, 1)
         self.settings = {"rays_per_wavelength": config.rays_per_wavelength,
                          "max_bounces": config.max_bounces,
-                         "orders": [int(o) for o in str(config.orders).split(",")]}
-        ideal = solve_slots(self.single, config.freq_hz, [0], [BORESIGHT_THETA_RAD],
-                            [BORESIGHT_PHI_RAD], **self.settings)
+                         "orders": [int(o) for o in str(config.orders).split(",")],
+                         "method": self.method}
+        ideal = solve_realizations(self.single, v, config.freq_hz, [BORESIGHT_THETA_RAD],
+                                   [BORESIGHT_PHI_RAD], **self.settings)
+        self.ideal_solution = ideal
         self.sigma_ideal_m2 = float(ideal.sigma_m2(*self.channel)[0, 0])
         self.slots = None
         if any(needs_mesh(p) for p in config.factors().values()):
             bound = r_nom * (1.1 + 8.0 * config.sigma_leg_m / config.leg_m)
-            n_slots = default_slot_count(bound, config.freq_hz, config.rays_per_wavelength)
+            n_slots = default_slot_count(bound, config.freq_hz, config.rays_per_wavelength) \
+                if self.method == "rays" else 1
             self.slots = SlotScene(self.faces, len(v), n_slots, bound)
             self.slots_bound = bound * 1.05
         self.solve_seconds = 0.0
@@ -356,8 +377,8 @@ class CampaignSolver:
         if orient:
             th = np.concatenate([directions(p, draws)[0] for p in orient])
             ph = np.concatenate([directions(p, draws)[1] for p in orient])
-            sol = self._solve_slots(self.single, cfg.freq_hz, np.zeros(len(th), int), th, ph,
-                                    **self.settings)
+            sol = self._solve(self.single, self.perfect_vertices_m, cfg.freq_hz, th, ph,
+                              **self.settings)
             self.rays += sol.stats["rays"]
             sig = self._sigma(sol) / self.sigma_ideal_m2
             for k, p in enumerate(orient):
@@ -366,16 +387,10 @@ class CampaignSolver:
         for p in (p for p in groups if needs_mesh(p)):
             verts = self.meshes(p, draws)
             th, ph = directions(p, draws)
-            res = np.empty(n)
             scene = self._plate_scene() if "plates" in p else self.slots
-            m = scene.n_slots
-            for g0 in range(0, n, m):
-                g1 = min(n, g0 + m)
-                scene.set_vertices(verts[g0:g1])
-                sol = self._solve_slots(scene, cfg.freq_hz, np.arange(g1 - g0),
-                                        th[g0:g1], ph[g0:g1], **self.settings)
-                self.rays += sol.stats["rays"]
-                res[g0:g1] = self._sigma(sol) / self.sigma_ideal_m2
+            sol = self._solve(scene, verts, cfg.freq_hz, th, ph, **self.settings)
+            self.rays += sol.stats["rays"]
+            res = self._sigma(sol) / self.sigma_ideal_m2
             for name in groups[p]:
                 out[name] = res.copy()
         self.solve_seconds += time.perf_counter() - t0

@@ -160,21 +160,28 @@ class DefectBandEvaluator(BandEvaluator):
             self._defect_slots[key] = SlotScene(faces, n_vertices, n, bound)
         return self._defect_slots[key]
 
+    @property
+    def sigma_ideal_defect_m2(self) -> np.ndarray:
+        """σ_ideal (n_freq,) m² of the perfect reflector solved by rays, the engine of the
+        defect meshes (faceted curved plates): their loss ratios divide by it, so that a flat
+        defect mesh gives 1 to float rounding (same ray grid: the same projected hull)."""
+        if self.method == "rays":
+            return self.sigma_ideal_m2
+        if getattr(self, "_sigma_ideal_rays", None) is None:
+            settings = {**self.settings, "method": "rays"}
+            self._sigma_ideal_rays = self._sigma(self._solve(
+                self.single, self.perfect_vertices_m, self.freqs_hz, [BORESIGHT_THETA_RAD],
+                [BORESIGHT_PHI_RAD], **settings))[0]
+        return self._sigma_ideal_rays
+
     def _solve_meshes(self, verts: list[np.ndarray], faces: np.ndarray, th, ph) -> np.ndarray:
+        """σ (n, n_freq) m² of defect meshes (rays: faceted free-form plates)."""
         v = np.stack(verts)
         centre = 0.5 * (v.min(axis=1) + v.max(axis=1))
         radius = float(np.linalg.norm(v - centre[:, None, :], axis=2).max())
         scene = self._scene_for(faces, len(verts[0]), radius)
-        k = scene.n_slots
-        n = len(verts)
-        out = np.empty((n, len(self.freqs_hz)))
-        for g0 in range(0, n, k):
-            g1 = min(n, g0 + k)
-            scene.set_vertices(np.stack(verts[g0:g1]))
-            sol = self._solve(scene, self.freqs_hz, np.arange(g1 - g0), th[g0:g1], ph[g0:g1],
-                              **self.settings)
-            out[g0:g1] = self._sigma(sol)
-        return out
+        sol = self._solve(scene, v, self.freqs_hz, th, ph, **{**self.settings, "method": "rays"})
+        return self._sigma(sol)
 
     def losses(self, family: str, sigma: float, z: np.ndarray) -> np.ndarray:
         if family not in NEW_FAMILIES and family != "combined":
@@ -204,7 +211,7 @@ class DefectBandEvaluator(BandEvaluator):
         out = self._solve_meshes(verts, faces, th, ph)
         self.solved += n
         self.solve_seconds += time.perf_counter() - t0
-        return out / self.sigma_ideal_m2[None, :]
+        return out / self.sigma_ideal_defect_m2[None, :]
 
     def member_losses(self, pairs) -> np.ndarray:
         """Worst-band loss ratios (n,) of flatness-family members ``pairs`` = [((name, sign),
@@ -224,7 +231,7 @@ class DefectBandEvaluator(BandEvaluator):
             verts.append(v)
         th = np.full(n, BORESIGHT_THETA_RAD)
         ph = np.full(n, BORESIGHT_PHI_RAD)
-        out = self._solve_meshes(verts, faces, th, ph) / self.sigma_ideal_m2[None, :]
+        out = self._solve_meshes(verts, faces, th, ph) / self.sigma_ideal_defect_m2[None, :]
         self.solved += n
         self.solve_seconds += time.perf_counter() - t0
         return out.min(axis=1)
@@ -466,6 +473,17 @@ class DefectToleranceConfig:
     max_bounces: int = 5
     orders: str = "1,2,3,4"
     extra: dict = field(default_factory=dict)
+    #: engine of the flat-plate rows (orientation, legs, dihedral): "auto" = beams; the defect
+    #: rows (curved, rough or gapped plates) are solved by rays whatever it says
+    method: str = "auto"
+
+    def engine_for(self, defect: str) -> str:
+        """The engine that solves one row: ``method`` resolved for the flat-plate rows
+        (orientation, leg, dihedral), rays for the curved, rough or gapped plates."""
+        from rcs_solver.campaign import realization_method
+
+        flat = defect in ("orientation", "leg", "dihedral")
+        return realization_method(np.zeros((3, 3)), self.method if flat else "rays")
 
     def spreads_config(self):
         """The :class:`~validation.montecarlo.tolerance.ToleranceConfig` of the same legs, band,
@@ -477,7 +495,8 @@ class DefectToleranceConfig:
                                realizations=max(1, int(self.realizations)), seed=self.seed,
                                band_points=self.band_points, polarization=self.polarization,
                                rays_per_wavelength=self.rays_per_wavelength,
-                               max_bounces=self.max_bounces, orders=self.orders)
+                               max_bounces=self.max_bounces, orders=self.orders,
+                               method=self.method)
 
     def validate(self) -> DefectToleranceConfig:
         bad = [d for d in self.defects if d not in DEFECTS]
@@ -542,7 +561,8 @@ def _row(config, leg, defect, res, n, required, deterministic=False) -> dict:
            "realizations": 1 if deterministic else int(n),
            "required": 1 if deterministic else int(required),
            "at_limit": bool(res.at_limit), "seconds": float(res.seconds),
-           "solved": int(res.solved)}
+           "solved": int(res.solved),
+           "method": config.engine_for(defect)}
     if defect == "dihedral":
         row["limit_deg"] = math.degrees(res.sigma)
     if defect == "roughness":
@@ -567,7 +587,8 @@ def _evaluator(config, leg: float, variant: str | None):
                                    rays_per_wavelength=config.rays_per_wavelength,
                                    max_bounces=config.max_bounces,
                                    orders=[int(o) for o in str(config.orders).split(",")],
-                                   leg_mode="common", variant=variant)
+                                   leg_mode="common", variant=variant,
+                                   method=config.method)
 
     return tasks._cached(("defect-band", repr(config), float(leg), variant), build)
 
@@ -684,6 +705,7 @@ def defect_tolerance_table(config: DefectToleranceConfig, *,
                          "combined_seed": config.seed + 1, "corr_mm": config.corr_m * 1e3,
                          "polarization": config.polarization, "orders": config.orders,
                          "rays_per_wavelength": config.rays_per_wavelength,
+                         "method": config.method,
                          "ra_rq": "Ra = Rq·√(2/π) (Gaussian surface)"}}
 
 
@@ -748,7 +770,7 @@ def _classes(ev, config, leg, z, required, progress, fl_row: dict) -> list[dict]
         faces = np.asarray(trihedral_mesh((leg,) * 3).faces)
         th = np.full(len(verts), BORESIGHT_THETA_RAD)
         ph = np.full(len(verts), BORESIGHT_PHI_RAD)
-        sig = ev._solve_meshes(verts, faces, th, ph) / ev.sigma_ideal_m2[None, :]
+        sig = ev._solve_meshes(verts, faces, th, ph) / ev.sigma_ideal_defect_m2[None, :]
         worst = float(sig.min())
         out.append({"leg_m": float(leg), "standard": "ISO 2768-1", "class": cls,
                     "quantity": "dihedral angle", "value": a_deg * 60.0, "unit": "arcmin",

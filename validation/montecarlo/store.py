@@ -194,7 +194,9 @@ def solver_attrs(info: dict, sessions: int) -> dict:
         **info,
         "ideal": "perfect reflector, nominal leg, boresight, same frequency and polarization, "
                  "same solver settings",
-        "solver": "rcs_solver PO-SBR (rcs_solver.campaign slot scenes)",
+        "solver": ("rcs_solver PO with exact polygon beams (rcs_solver.beams_batch)"
+                   if info.get("method") == "beams"
+                   else "rcs_solver PO-SBR (rcs_solver.campaign slot scenes)"),
         "sessions": int(sessions) + 1,
     }
 

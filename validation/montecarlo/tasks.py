@@ -75,7 +75,7 @@ def solver_info(solver) -> dict:
     return {"sigma_ideal_m2": float(solver.sigma_ideal_m2), "package_version": package_version(),
             "git_commit": git_commit(), "mitsuba_variant": str(solver.variant),
             "mitsuba_version": mi.__version__, "drjit_version": dr.__version__,
-            "n_slots": int(solver.n_slots)}
+            "n_slots": int(solver.n_slots), "method": str(solver.method)}
 
 
 def campaign_chunk(config, start: int, stop: int, variant: str | None = None,
@@ -112,7 +112,7 @@ def band_setup(params: dict, variant: str | None = None, ctx: dict | None = None
     _prepare_worker(ctx)
     return {"sigma_ideal_m2": [float(s) for s in ev.sigma_ideal_m2],
             "n_slots": {fam: int(ev._slot_scene(fam).n_slots) for fam in ("leg", "dihedral")},
-            "mitsuba_variant": str(ev.variant)}
+            "mitsuba_variant": str(ev.variant), "method": str(ev.method)}
 
 
 def band_losses(params: dict, family: str, sigma: float, z, variant: str | None = None,
@@ -133,7 +133,7 @@ class RemoteBandEvaluator:
     def __init__(self, engine, leg_m: float, freqs_hz, *, polarization: str = "VV",
                  rays_per_wavelength: float = 10.0, max_bounces: int = 5,
                  orders=(1, 2, 3, 4), leg_mode: str = "common", variant: str | None = None,
-                 chunk: int = 256):
+                 chunk: int = 256, method: str = "auto"):
         import numpy as np
 
         self.engine = engine
@@ -143,12 +143,13 @@ class RemoteBandEvaluator:
                        "polarization": polarization,
                        "rays_per_wavelength": float(rays_per_wavelength),
                        "max_bounces": int(max_bounces), "orders": [int(o) for o in orders],
-                       "leg_mode": leg_mode}
+                       "leg_mode": leg_mode, "method": method}
         self.variant = variant
         self.ctx = engine.worker_context()
         setup = engine.map(band_setup, [(self.params, variant, self.ctx)])[0]
         self.sigma_ideal_m2 = np.asarray(setup["sigma_ideal_m2"])
         self.n_slots = setup["n_slots"]
+        self.method = setup["method"]
         self.chunk = int(chunk)
         self.solved = 0
         self.solve_seconds = 0.0
@@ -204,7 +205,7 @@ def distributed_tolerance_table(engine, config, *, progress=None,
                                      rays_per_wavelength=config.rays_per_wavelength,
                                      max_bounces=config.max_bounces,
                                      orders=config.order_list(), leg_mode=config.leg_mode,
-                                     variant=variant)
+                                     variant=variant, method=config.method)
             for leg in config.legs_m}
     import threading
 

@@ -105,6 +105,9 @@ class ToleranceConfig:
     rays_per_wavelength: float = 10.0
     max_bounces: int = 5
     orders: str = "1,2,3,4"
+    #: engine of the flat-plate families (issue 21): "auto" (= beams: the realizations are
+    #: flat-plate trihedrals), "beams" or "rays"
+    method: str = "auto"
 
     def validate(self) -> ToleranceConfig:
         """Raise :class:`InputError` (named after the CLI option) for any bad parameter."""
@@ -150,6 +153,9 @@ class ToleranceConfig:
         from rcs_solver.api import validate_settings
 
         validate_settings(self.rays_per_wavelength, self.max_bounces, self.order_list())
+        from rcs_solver.api import validate_method
+
+        validate_method(self.method)
         required_passes(int(n), c, self.conservative, self.cp_level)  # enough realizations?
         return self
 
@@ -245,29 +251,34 @@ class BandEvaluator:
 
     def __init__(self, leg_m: float, freqs_hz, *, polarization: str = "VV",
                  rays_per_wavelength: float = 10.0, max_bounces: int = 5,
-                 orders=(1, 2, 3, 4), leg_mode: str = "common", variant: str | None = None):
+                 orders=(1, 2, 3, 4), leg_mode: str = "common", variant: str | None = None,
+                 method: str = "auto"):
         from geometry.fast_mesh import trihedral_mesh
-        from rcs_solver.campaign import SlotScene, solve_slots
+        from rcs_solver.campaign import SlotScene, realization_method, solve_realizations
         from rcs_solver.variant import select_variant
 
         self.leg_m = float(leg_m)
         self.freqs_hz = np.atleast_1d(np.asarray(freqs_hz, float))
         self.leg_mode = leg_mode
         self.variant = select_variant(variant)
-        self._solve = solve_slots
+        self._solve = solve_realizations
         self._mesh = trihedral_mesh
         self._SlotScene = SlotScene
-        self.settings = {"rays_per_wavelength": rays_per_wavelength,
-                         "max_bounces": max_bounces, "orders": list(orders)}
-        self.channel = (0, 0) if polarization == "VV" else (1, 1)
         perfect = trihedral_mesh((self.leg_m,) * 3)
         self.faces = np.asarray(perfect.faces)
+        self.method = realization_method(self.faces, method)
+        self.settings = {"rays_per_wavelength": rays_per_wavelength,
+                         "max_bounces": max_bounces, "orders": list(orders),
+                         "method": self.method}
+        self.channel = (0, 0) if polarization == "VV" else (1, 1)
         v = np.asarray(perfect.vertices)
+        self.perfect_vertices_m = v
         self.r_nom = float(np.linalg.norm(v - 0.5 * (v.min(0) + v.max(0)), axis=1).max())
         self.single = SlotScene(self.faces, len(v), 1, self.r_nom * 1.0001)
         self.single.set_vertices(v[None])
-        ideal = self._sigma(solve_slots(self.single, self.freqs_hz, [0], [BORESIGHT_THETA_RAD],
-                                        [BORESIGHT_PHI_RAD], **self.settings))
+        ideal = self._sigma(solve_realizations(self.single, v, self.freqs_hz,
+                                               [BORESIGHT_THETA_RAD], [BORESIGHT_PHI_RAD],
+                                               **self.settings))
         self.sigma_ideal_m2 = ideal[0]  # (n_freq,)
         self._slots: dict[str, object] = {}
         self.solved = 0
@@ -284,7 +295,8 @@ class BandEvaluator:
             grow = 8.0 * MAX_SIGMA_LEG_FRACTION if key == "leg" else 0.0
             bound = self.r_nom * (1.1 + grow)
             n = default_slot_count(bound, float(self.freqs_hz.max()),
-                                   self.settings["rays_per_wavelength"])
+                                   self.settings["rays_per_wavelength"]) \
+                if self.method == "rays" else 1
             self._slots[key] = self._SlotScene(self.faces, 4, n, bound)
         return self._slots[key]
 
@@ -298,7 +310,7 @@ class BandEvaluator:
         if family == "orientation":
             th = BORESIGHT_THETA_RAD + sigma * z[:, 6]
             ph = BORESIGHT_PHI_RAD + sigma * z[:, 7]
-            sol = self._solve(self.single, self.freqs_hz, np.zeros(n, int), th, ph,
+            sol = self._solve(self.single, self.perfect_vertices_m, self.freqs_hz, th, ph,
                               **self.settings)
             out[:] = self._sigma(sol)
         else:
@@ -317,16 +329,10 @@ class BandEvaluator:
                 if m.faces.shape != self.faces.shape or (np.asarray(m.faces) != self.faces).any():
                     raise RuntimeError("the trihedral mesh changed topology")
                 verts[i] = m.vertices
-            scene = self._slot_scene(family)
-            k = scene.n_slots
-            th = np.full(n, BORESIGHT_THETA_RAD)
-            ph = np.full(n, BORESIGHT_PHI_RAD)
-            for g0 in range(0, n, k):
-                g1 = min(n, g0 + k)
-                scene.set_vertices(verts[g0:g1])
-                sol = self._solve(scene, self.freqs_hz, np.arange(g1 - g0), th[g0:g1],
-                                  ph[g0:g1], **self.settings)
-                out[g0:g1] = self._sigma(sol)
+            sol = self._solve(self._slot_scene(family), verts, self.freqs_hz,
+                              np.full(n, BORESIGHT_THETA_RAD), np.full(n, BORESIGHT_PHI_RAD),
+                              **self.settings)
+            out[:] = self._sigma(sol)
         self.solved += n
         self.solve_seconds += time.perf_counter() - t0
         return out / self.sigma_ideal_m2[None, :]
@@ -529,7 +535,7 @@ def tolerance_table(config: ToleranceConfig, *,
         ev = BandEvaluator(leg, freqs, polarization=config.polarization,
                            rays_per_wavelength=config.rays_per_wavelength,
                            max_bounces=config.max_bounces, orders=config.order_list(),
-                           leg_mode=config.leg_mode, variant=variant)
+                           leg_mode=config.leg_mode, variant=variant, method=config.method)
         results = {}
         for fam in config.families:
             cb = None if progress is None else (lambda k, fam=fam, leg=leg:
@@ -570,6 +576,7 @@ def _record(config, leg, freqs, results, required, ev) -> dict:
                 "polarization": config.polarization,
                 "rays_per_wavelength": float(config.rays_per_wavelength),
                 "max_bounces": int(config.max_bounces), "orders": config.orders,
+                "method": str(getattr(ev, "method", config.method)),
                 "sigma_ideal_dbsm": [10 * math.log10(s) for s in ev.sigma_ideal_m2]})
     for fam, r in results.items():
         d = asdict(r)

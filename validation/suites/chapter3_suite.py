@@ -128,12 +128,9 @@ def default_plan() -> list[Campaign]:
 
 def _ideal_sigmas(solver, freq_hz) -> tuple[float, float]:
     """|S|² of the perfect reflector at boresight: all orders and the order-3 bucket, m²."""
-    from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
-    from rcs_solver.campaign import solve_slots
-
+    del freq_hz  # the solver's own: its ideal solution is solved once, at the campaign's
     rx, tx = solver.channel
-    ideal = solve_slots(solver.single, freq_hz, [0], [BORESIGHT_THETA_RAD],
-                        [BORESIGHT_PHI_RAD], **solver.settings)
+    ideal = solver.ideal_solution
     return abs(ideal.S[0, 0, rx, tx]) ** 2, abs(ideal.S_order[0, 0, 2, rx, tx]) ** 2
 
 
@@ -144,7 +141,7 @@ def solve_chunk(cfg, factors: tuple[str, ...], start: int, stop: int,
     A module-level function of plain parameters, so that a Dask worker can run it
     (:mod:`validation.montecarlo.engine`): the worker builds (and caches) its own scenes.
     """
-    from rcs_solver.campaign import solve_slots
+    from rcs_solver.campaign import solve_realizations
     from validation.montecarlo import tasks
     from validation.montecarlo.campaign import CampaignSolver, directions, sample
     from validation.montecarlo.losses import needs_mesh
@@ -170,20 +167,15 @@ def solve_chunk(cfg, factors: tuple[str, ...], start: int, stop: int,
     for p, names in groups.items():
         th, ph = directions(p, draws)
         if not needs_mesh(p):
-            sol = solve_slots(solver.single, cfg.freq_hz, np.zeros(len(th), int), th, ph,
-                              **solver.settings)
-            keep(sol, names, 0, n)
-            continue
-        verts = solver.meshes(p, draws)
-        m = solver.slots.n_slots
-        for g0 in range(0, len(th), m):
-            g1 = min(len(th), g0 + m)
-            solver.slots.set_vertices(verts[g0:g1])
-            sol = solve_slots(solver.slots, cfg.freq_hz, np.arange(g1 - g0), th[g0:g1],
-                              ph[g0:g1], **solver.settings)
-            keep(sol, names, g0, g1)
+            sol = solve_realizations(solver.single, solver.perfect_vertices_m, cfg.freq_hz,
+                                     th, ph, **solver.settings)
+        else:
+            sol = solve_realizations(solver.slots, solver.meshes(p, draws), cfg.freq_hz,
+                                     th, ph, **solver.settings)
+        keep(sol, names, 0, n)
     return {"start": start, "stop": stop, "losses": res, "ideal": (ideal_all, ideal_o3),
-            "variant": str(solver.variant), "n_slots": int(solver.n_slots)}
+            "variant": str(solver.variant), "n_slots": int(solver.n_slots),
+            "method": str(solver.method)}
 
 
 def solve_campaign(config, factors=None) -> xr.Dataset:
@@ -234,7 +226,7 @@ def solve_campaign(config, factors=None) -> xr.Dataset:
         "loss_factors": ",".join(factors), "complete": 1, "sessions": 1,
         "elapsed_s": time.perf_counter() - t0, "sigma_ideal_m2": float(ideal_all),
         "sigma_ideal_o3_m2": float(ideal_o3), "mitsuba_variant": info["variant"],
-        "n_slots": info["n_slots"], **eng.describe(),
+        "n_slots": info["n_slots"], "method": info["method"], **eng.describe(),
         "orders_note": "one solve per realization: L_x sums bounce orders 1, 2, 3, 4+ "
                        "(cornercal montecarlo --orders 1,2,3,4); L_x_o3 is the order-3 bucket "
                        "alone over the perfect reflector's order-3 σ (--orders 3)"})
@@ -513,7 +505,8 @@ def analyse_factor(factor: str, ds: xr.Dataset) -> tuple[xr.Dataset, dict, dict]
     label = _label(factor, a)
     settings = {k: v for k, v in a.items() if k.startswith("cfg_") or k in (
         "seed", "fingerprint", "random_streams", "orientation_model", "sigma_ideal_m2",
-        "sigma_ideal_o3_m2", "mitsuba_variant", "orders_note", "elapsed_s", "n_slots")}
+        "sigma_ideal_o3_m2", "mitsuba_variant", "orders_note", "elapsed_s", "n_slots",
+        "method")}
     settings.update({"factor": factor, "n": int(np.isfinite(x_all).sum()),
                      "fit_all": [fa[0], fa[1], fa[2], fa[3]],
                      "fit_o3": [f3[0], f3[1], f3[2], f3[3]],
