@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # One entry point that sets up a fresh machine (Python 3.11 and nothing else) and runs a job.
 #   ./run.sh report    regenerate the quick validation report into build/report (index.html)
-#   ./run.sh test      the tests not marked slow, the quick validation profile's gate included:
-#                      what CI runs (.ci/run)
-#   ./run.sh quick     the same as test
-#   ./run.sh nightly   every test: the slow ones and the full validation profile's gate too
-#                      (the full profile alone took 46 min on this 2-core VM on 2026-12-21,
-#                      too long for CI's run beside the rest; issue 19 item 5 is open)
+#   ./run.sh test      every test, the slow ones included, and the gates of both validation
+#                      profiles (quick and full, built in the background while the other tests
+#                      run): what CI runs (.ci/run)
+#   ./run.sh quick     the tests not marked slow and the quick profile's gate (a few minutes
+#                      less, for a quick look; not what CI gates on)
+#   ./run.sh nightly   the same as test
 #   ./run.sh bench     the solver benchmark (when present)
 # It creates .venv when missing, installs the Debian libraries that Mitsuba's LLVM backend
 # (libLLVM) and OpenCascade (libGL, libX11) load and Chromium (the headless browser the test
@@ -62,10 +62,10 @@ shift || true
 case "$job" in
     report)
         exec .venv/bin/cornercal report --profile quick --out build/report "$@" ;;
-    test|quick)
+    test|nightly)
+        exec .venv/bin/python -m pytest -q --durations=25 "$@" ;;
+    quick)
         exec .venv/bin/python -m pytest -m "not slow" -q --durations=15 "$@" ;;
-    nightly)
-        exec .venv/bin/python -m pytest -q --durations=15 "$@" ;;
     bench)
         exec .venv/bin/cornercal bench "$@" ;;
     *)

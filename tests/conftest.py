@@ -7,6 +7,12 @@ pytest's own result line, how many checks of each profile passed, e.g.
 ``validation checks: quick 99/99 passed, full 180/180 passed``. The tests in
 tests/test_gate_profiles.py fail, and with them the run and CI, when any check of a profile fails.
 ``--gate-reports DIR`` gates on reports already built (DIR/quick, DIR/full) instead.
+
+Both reports start as background processes as soon as the tests are collected (only the
+profiles some selected test needs), and the tests that need them run last: the profiles then
+build while every other test runs (on CI's 2 cores the full profile's single-threaded suites,
+the estimators above all, overlap the test suite), and a gate test waits for its report only
+at the end. The reports are the same either way: each is its own ``cornercal report`` process.
 """
 
 from __future__ import annotations
@@ -63,9 +69,10 @@ def isolated_cli(monkeypatch, capsys, command_module, *prefix: str):
 # -- the validation gate -----------------------------------------------------------------------
 
 GATE_PROFILES = ("quick", "full")
-#: Wall-clock limits of one profile's report: hang guards only (quick ~5 min, full ~15 min on
-#: 2 cores), far above the normal run, never a measure of speed.
-GATE_TIMEOUT_S = {"quick": 1800, "full": 3600}
+#: Wall-clock limits of one profile's report from its start: hang guards only (quick ~5 min,
+#: full ~30 min on 2 cores beside the other tests), far above the normal run, never a measure
+#: of speed.
+GATE_TIMEOUT_S = {"quick": 2400, "full": 4800}
 _GATE = pytest.StashKey[dict]()
 
 
@@ -80,19 +87,48 @@ class GateReport:
     out: Path | None = None
 
 
+class BackgroundReport:
+    """``cornercal report --profile PROFILE --out OUT --json`` started in a subprocess now;
+    :meth:`result` waits for it (at most ``timeout_s`` from the start) and reads its checks."""
+
+    def __init__(self, profile: str, out: Path, timeout_s: float):
+        import tempfile
+        import time
+
+        self.profile, self.out, self.timeout_s = profile, out, timeout_s
+        self.started = time.monotonic()
+        self._stderr = tempfile.TemporaryFile(mode="w+", encoding="utf-8")
+        cmd = [sys.executable, "-m", "reports.cli", "report", "--profile", profile, "--out",
+               str(out), "--json"]
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                     stderr=self._stderr, text=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def result(self) -> GateReport:
+        import time
+
+        left = max(1.0, self.timeout_s - (time.monotonic() - self.started))
+        try:
+            code = self.proc.wait(timeout=left)
+        except subprocess.TimeoutExpired:  # a hang: no checks, and the headline says so
+            self.proc.kill()
+            self.proc.wait()
+            return GateReport(self.profile, stderr=f"report --profile {self.profile} hung: "
+                              f"killed after {self.timeout_s:g} s", out=self.out)
+        self._stderr.seek(0)
+        rep = load_report(self.profile, self.out)
+        rep.returncode, rep.stderr = code, self._stderr.read()
+        return rep
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
 def run_report(profile: str, out: Path, timeout_s: float) -> GateReport:
-    """``cornercal report --profile PROFILE --out OUT --json`` in a subprocess."""
-    cmd = [sys.executable, "-m", "reports.cli", "report", "--profile", profile, "--out",
-           str(out), "--json"]
-    try:
-        run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s,
-                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    except subprocess.TimeoutExpired:  # a hang: no checks, and the headline says so
-        return GateReport(profile, stderr=f"report --profile {profile} hung: killed after "
-                          f"{timeout_s:g} s", out=out)
-    rep = load_report(profile, out)
-    rep.returncode, rep.stderr = run.returncode, run.stderr
-    return rep
+    """``cornercal report --profile PROFILE --out OUT --json`` in a subprocess, waited for."""
+    return BackgroundReport(profile, out, timeout_s).result()
 
 
 def load_report(profile: str, out: Path) -> GateReport:
@@ -184,10 +220,49 @@ def pytest_addoption(parser):
                           "instead of regenerating them")
 
 
+_BACKGROUND = pytest.StashKey[dict]()
+GATE_FIXTURES = {"quick_report": "quick", "full_report": "full"}
+
+
+def _gate_profiles(item) -> set[str]:
+    return {GATE_FIXTURES[f] for f in getattr(item, "fixturenames", ()) if f in GATE_FIXTURES}
+
+
+@pytest.hookimpl(trylast=True)  # after -m/-k deselection: the items that will run
+def pytest_collection_modifyitems(session, config, items):
+    """The tests that need a profile's report run last (their order kept), so that the report,
+    started in the background when collection ends, builds while the others run."""
+    items[:] = [i for i in items if not _gate_profiles(i)] + \
+        [i for i in items if _gate_profiles(i)]
+
+
+def pytest_collection_finish(session):
+    """Start the report of every profile a selected test needs (not with --gate-reports)."""
+    config = session.config
+    if config.getoption("--gate-reports") or config.getoption("collectonly"):
+        return
+    wanted = set().union(*(_gate_profiles(i) for i in session.items)) if session.items else set()
+    if not wanted:
+        return
+    started = config.stash.setdefault(_BACKGROUND, {})
+    for profile in GATE_PROFILES:
+        if profile in wanted:  # pytest's own temporary folders (the last three runs are kept)
+            out = config._tmp_path_factory.mktemp(f"report-{profile}") / "report"
+            started[profile] = BackgroundReport(profile, out, GATE_TIMEOUT_S[profile])
+
+
+def pytest_unconfigure(config):
+    for bg in config.stash.get(_BACKGROUND, {}).values():
+        bg.stop()
+
+
 def _gate_report(request, tmp_path_factory, profile: str) -> GateReport:
     folder = request.config.getoption("--gate-reports")
+    background = request.config.stash.get(_BACKGROUND, {}).get(profile)
     if folder:
         rep = load_report(profile, Path(folder) / profile)
+    elif background is not None:
+        rep = background.result()
     else:
         out = tmp_path_factory.mktemp(f"report-{profile}") / "report"
         rep = run_report(profile, out, GATE_TIMEOUT_S[profile])

@@ -122,9 +122,10 @@ def test_a_failing_full_check_fails_the_pytest_run(tmp_path, passes):
     assert re.search(rf"validation checks: quick not run, {want}\b", run.stdout), run.stdout
 
 
-def test_ci_runs_only_the_readme_test_command_and_nightly_runs_every_test():
-    """`.ci/run` runs `./run.sh test` and nothing else; `test` deselects the slow tests (the
-    full profile's gate among them: 46 min on this 2-core VM), `nightly` deselects no marker."""
+def test_ci_runs_only_the_readme_test_command_and_it_runs_every_test():
+    """`.ci/run` runs `./run.sh test` and nothing else, and `test` deselects no marker: the slow
+    tests and the full profile's gate run in CI (issue 19 §5); `quick` is the one that leaves
+    the slow tests out."""
     ci = [ln.strip() for ln in (ROOT / ".ci" / "run").read_text().splitlines()
           if ln.strip() and not ln.lstrip().startswith("#")]
     assert ci[-1] == "./run.sh test" and all("pytest" not in ln for ln in ci), ci
@@ -133,7 +134,8 @@ def test_ci_runs_only_the_readme_test_command_and_nightly_runs_every_test():
                                   re.M | re.S):
         for name in names.split("|"):
             jobs[name] = body
-    assert '-m "not slow"' in jobs["test"], jobs["test"]
-    assert " -m " not in jobs["nightly"].split(" -m pytest", 1)[1], jobs["nightly"]  # no marker
+    for job in ("test", "nightly"):
+        assert " -m " not in jobs[job].split(" -m pytest", 1)[1], jobs[job]  # no marker
+    assert '-m "not slow"' in jobs["quick"], jobs["quick"]
     readme = (ROOT / "README.md").read_text()
     assert "./run.sh test" in readme.split("```")[1]  # the second of the two top commands

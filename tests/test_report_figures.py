@@ -1,6 +1,7 @@
 """Figures a radar engineer reads at a glance (reports/report/figures.py).
 
-One build of the whole quick report per module: no warning on its first screen (a figure that
+The quick report the gate builds once per session (tests/conftest.py's ``quick_report``): no
+warning on its first screen (a figure that
 fails to draw, an unknown figure_kind or a legend that shows a raw variable name fails this
 test run) and every dataset becomes a figure or a table. The full profile's dataset kinds
 (the eq. 2.2 octant maps over several frequencies, the Monte Carlo histograms, the plate cut
@@ -19,25 +20,24 @@ from scipy.special import ndtr
 from reports.report import figures as figs
 
 
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory):
-    """The quick profile's report, built once (every suite and section, every dataset)."""
-    from reports.report.build import build_report, select
+def _quick(quick_report):
+    """The session's quick report (every suite and section, every dataset): its folder and the
+    names of the profile's parts."""
+    from reports.report.build import select
 
-    out = tmp_path_factory.mktemp("quick") / "report"
-    summary = build_report("quick", out)
-    parts = [name for name, *_ in select("quick", None)]
-    return out, summary, parts
+    assert quick_report.out is not None and (quick_report.out / "index.html").is_file(), \
+        quick_report.stderr[-2000:]
+    return quick_report.out, [name for name, *_ in select("quick", None)]
 
 
 def test_quick_report_first_screen_has_no_warning(quick_report):
-    out, _, _ = quick_report
+    out, _ = _quick(quick_report)
     html = (out / "index.html").read_text(encoding="utf-8")
     assert 'id="warnings"' not in html, html.split('id="warnings"')[1].split("</div>")[0]
 
 
 def test_every_quick_dataset_has_a_figure_or_a_table(quick_report):
-    out, _, parts = quick_report
+    out, parts = _quick(quick_report)
     datasets = sorted(p.stem for p in (out / "data").glob("*.nc"))
     assert datasets, "the quick profile has datasets"
     for stem in datasets:
