@@ -38,6 +38,7 @@ from rcs_solver.beams_faces import (
     PLANE_REL_TOL,
     PlanarParts,
     check_part_count,
+    edge_neighbours,
     planar_parts,
 )
 from rcs_solver.grid import radar_basis
@@ -97,13 +98,7 @@ class _Template:
         if (owner < 0).any():
             raise ValueError("a triangle belongs to no planar face")
         # edges shared by triangles of different faces: they must stay apart (not coplanar)
-        edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]),
-                        axis=1)
-        tri_of = np.tile(np.arange(len(faces)), 3)
-        order = np.lexsort((edges[:, 1], edges[:, 0]))
-        edges, tri_of = edges[order], tri_of[order]
-        same = np.all(edges[1:] == edges[:-1], axis=1)
-        a, b = tri_of[:-1][same], tri_of[1:][same]
+        a, b = edge_neighbours(faces)
         apart = owner[a] != owner[b]
         self.apart_pairs = np.stack([a[apart], b[apart]], axis=1)
         self.topology = topology(p)

@@ -124,6 +124,17 @@ def _components(n: int, pairs: np.ndarray) -> np.ndarray:
     return np.array([find(i) for i in range(n)])
 
 
+def edge_neighbours(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a, b) of triangles of ``faces`` (vertex indices) that share an edge."""
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]),
+                    axis=1)
+    owner = np.tile(np.arange(len(faces)), 3)
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    edges, owner = edges[order], owner[order]
+    same = np.all(edges[1:] == edges[:-1], axis=1)
+    return owner[:-1][same], owner[1:][same]
+
+
 def planar_parts(vertices_m: np.ndarray, faces: np.ndarray,
                  rel_tol: float = PLANE_REL_TOL) -> PlanarParts:
     """Group a mesh's triangles into planar faces and convex parts (module docstring).
@@ -150,13 +161,7 @@ def planar_parts(vertices_m: np.ndarray, faces: np.ndarray,
     n_t = cr / area2[:, None]
     h_t = np.einsum("ij,ij->i", n_t, tri[:, 0])
     # edge adjacency: triangles that share an edge and are coplanar
-    edges = np.sort(np.concatenate([tri_ids[:, [0, 1]], tri_ids[:, [1, 2]], tri_ids[:, [2, 0]]]),
-                    axis=1)
-    owner = np.tile(np.arange(len(f)), 3)
-    order = np.lexsort((edges[:, 1], edges[:, 0]))
-    edges, owner = edges[order], owner[order]
-    same = np.all(edges[1:] == edges[:-1], axis=1)
-    a, b = owner[:-1][same], owner[1:][same]
+    a, b = edge_neighbours(tri_ids)
     # coplanar: every vertex of b within tol of a's plane (and the reverse)
     dist_b = np.abs(np.einsum("ij,ikj->ik", n_t[a], tri[b]) - h_t[a][:, None]).max(axis=1)
     dist_a = np.abs(np.einsum("ij,ikj->ik", n_t[b], tri[a]) - h_t[b][:, None]).max(axis=1)

@@ -12,7 +12,10 @@ Both reports start as background processes as soon as the tests are collected (o
 profiles some selected test needs), and the tests that need them run last: the profiles then
 build while every other test runs (on CI's 2 cores the full profile's single-threaded suites,
 the estimators above all, overlap the test suite), and a gate test waits for its report only
-at the end. The reports are the same either way: each is its own ``cornercal report`` process.
+at the end. The full profile runs as two such processes started together, its estimators
+suite (long single-threaded numpy work) in one and every other part of the profile in the
+other (:class:`SplitReport`), and the gate reads the checks of both. The checks are those of
+``cornercal report``: every suite runs in a ``cornercal report`` process of its own profile.
 """
 
 from __future__ import annotations
@@ -88,10 +91,12 @@ class GateReport:
 
 
 class BackgroundReport:
-    """``cornercal report --profile PROFILE --out OUT --json`` started in a subprocess now;
-    :meth:`result` waits for it (at most ``timeout_s`` from the start) and reads its checks."""
+    """``cornercal report --profile PROFILE --out OUT --json [--suite S ...]`` started in a
+    subprocess now; :meth:`result` waits for it (at most ``timeout_s`` from the start) and reads
+    its checks."""
 
-    def __init__(self, profile: str, out: Path, timeout_s: float):
+    def __init__(self, profile: str, out: Path, timeout_s: float,
+                 suites: list[str] | None = None):
         import tempfile
         import time
 
@@ -100,6 +105,8 @@ class BackgroundReport:
         self._stderr = tempfile.TemporaryFile(mode="w+", encoding="utf-8")
         cmd = [sys.executable, "-m", "reports.cli", "report", "--profile", profile, "--out",
                str(out), "--json"]
+        for name in suites or []:
+            cmd += ["--suite", name]
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL,
                                      stderr=self._stderr, text=True,
                                      env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -124,6 +131,45 @@ class BackgroundReport:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+
+
+class SplitReport:
+    """One profile's report as two processes started together: the suites of
+    :data:`OWN_PROCESS` (long single-threaded numpy work: the estimators' Monte Carlo) in one,
+    every other suite and section of the profile in the other, so that on 2 cores the first
+    runs beside the second instead of after it. Between them they run exactly the profile's
+    parts (:func:`reports.report.build.select`); :meth:`result` merges their checks (the
+    exit code: the larger of the two), and ``out`` is the second one's folder."""
+
+    def __init__(self, profile: str, out: Path, timeout_s: float):
+        from reports.report.build import select
+
+        names = [name for name, *_ in select(profile, None)]
+        alone = [n for n in names if n in OWN_PROCESS]
+        rest = [n for n in names if n not in OWN_PROCESS]
+        self.profile = profile
+        self.parts = [BackgroundReport(profile, out, timeout_s, rest)]
+        if alone:
+            self.parts.append(BackgroundReport(profile, out.parent / f"{out.name}-own",
+                                               timeout_s, alone))
+
+    def result(self) -> GateReport:
+        reps = [part.result() for part in self.parts]
+        codes = [r.returncode for r in reps]
+        merged = GateReport(self.profile, [rec for r in reps for rec in r.records],
+                            None if None in codes else max(codes),
+                            "\n".join(r.stderr for r in reps), reps[0].out)
+        if any(not r.records for r in reps):  # one part wrote nothing: no partial gate
+            merged.records = []
+        return merged
+
+    def stop(self) -> None:
+        for part in self.parts:
+            part.stop()
+
+
+#: Suites the gate runs in a process of their own, beside the rest of their profile.
+OWN_PROCESS = ("estimators",)
 
 
 def run_report(profile: str, out: Path, timeout_s: float) -> GateReport:
@@ -248,7 +294,8 @@ def pytest_collection_finish(session):
     for profile in GATE_PROFILES:
         if profile in wanted:  # pytest's own temporary folders (the last three runs are kept)
             out = config._tmp_path_factory.mktemp(f"report-{profile}") / "report"
-            started[profile] = BackgroundReport(profile, out, GATE_TIMEOUT_S[profile])
+            kind = SplitReport if profile == "full" else BackgroundReport
+            started[profile] = kind(profile, out, GATE_TIMEOUT_S[profile])
 
 
 def pytest_unconfigure(config):

@@ -37,7 +37,7 @@ def test_consistency_records_are_counted_apart_from_the_checks():
 
     recs = [check_close("a", 1.0, 1.0, 0.0), check_close("b", 2.0, 1.0, 0.5),
             consistency("c", 1.0, 1.0, 1e-12), consistency("d", 1.0, 2.0, 1e-12),
-            finding("e", 1.0, 2.0, note="why")]
+            finding("e", 1.0, 2.0, note="why", source="where")]
     t = tally(recs)
     assert (t["n_checks"], t["n_passed"], t["n_failed"], t["n_findings"]) == (2, 1, 1, 1)
     assert (t["n_consistency"], t["n_consistency_failed"]) == (2, 1)
@@ -48,3 +48,7 @@ def test_consistency_records_are_counted_apart_from_the_checks():
     assert set(d.to_json()) == set(recs[0].to_json()) and d.to_json()["kind"] == "consistency"
     with pytest.raises(ValueError, match="kind"):
         Check("x", 1.0, 1.0, 0.0, True, kind="sanity")
+    # a finding without a source would fail the gate only at the end of a full run: refused
+    # when it is made (two drive-by findings had none, found by CI's first full gate)
+    with pytest.raises(ValueError, match="source"):
+        finding("f", 1.0, 2.0, note="why")

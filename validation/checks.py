@@ -109,6 +109,8 @@ def finding(name: str, value: float, thesis_value: float, *, note: str, **extra)
     """
     if not note:
         raise ValueError(f"finding {name!r}: the note must say why the thesis differs")
+    if not extra.get("source"):  # the gate (tests/conftest.py) refuses a record without one
+        raise ValueError(f"finding {name!r}: the source must say where both numbers come from")
     return Check(name, float(value), float(thesis_value), None, None, note=note,
                  kind="finding", **extra)
 

@@ -386,6 +386,9 @@ def monte_carlo_checks(rng, n_drives=60) -> tuple[list, dict]:
                                     "efficient when the pass-mean model holds"))
         out.append(finding(f"thesis model (σ' = Q L + n, F = 1) on {prop} drives: bias of Q̂",
                            float(the.mean() - q_true), 0.0,
+                           source="seed chapter 4: the MLE of Q under its measurement model "
+                                  "σ' = Q L + n (eqs. 4.26-4.38), which is unbiased on its own "
+                                  "data; here on the simulated drives (known Q)",
                            note="the thesis's model implies an unbiased Q̂; on a road the "
                                 "aspect changes within a pass" +
                                 (" and the road bounce multiplies every frame by F⁴ (mean "
