@@ -54,6 +54,10 @@ def mesh_from_plates(plates: list[Plate]) -> trimesh.Trimesh:
     return trimesh.Trimesh(*plate_arrays(plates), process=False)
 
 
+#: Triangles of a triangular :func:`trihedral_mesh` (one per plate; the campaigns' topology).
+TRIHEDRAL_TRIANGLES = 3
+
+
 def trihedral_mesh(
     legs_m=(0.1, 0.1, 0.1),
     dihedral_errors_rad=(0.0, 0.0, 0.0),

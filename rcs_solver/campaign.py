@@ -396,8 +396,8 @@ def _solve_shared(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     return SlotSolution(s_order, s_sel, np.array(plan.n_rays), counters), redo
 
 
-def realization_method(faces, method: str = "auto", free_form: bool = False) -> str:
-    """The engine ("rays" or "beams") that solves realizations of the mesh topology ``faces``.
+def realization_method(n_triangles: int, method: str = "auto", free_form: bool = False) -> str:
+    """The engine ("rays" or "beams") that solves realizations of ``n_triangles`` triangles.
 
     ``auto``: the exact beam engine (:mod:`rcs_solver.beams_batch`) where the realizations are
     flat plates, at most :data:`rcs_solver.beams.MAX_PARTS` triangles each (a trihedral of
@@ -411,7 +411,7 @@ def realization_method(faces, method: str = "auto", free_form: bool = False) -> 
     method = validate_method(method)
     if method == "rays":
         return "rays"
-    n_tri = len(np.asarray(faces))
+    n_tri = int(n_triangles)
     if free_form or n_tri > MAX_PARTS:
         if method == "beams":
             why = ("the plate defects (bow, flatness, roughness, seam gaps) are solved on fine "
@@ -447,7 +447,7 @@ def solve_realizations(scene: SlotScene, vertices_m, freq_hz, theta_rad, phi_rad
     if targets is None:
         targets = np.zeros(n, np.int64) if len(verts) == 1 else np.arange(n)
     targets = np.atleast_1d(np.asarray(targets, dtype=np.int64)).ravel()
-    engine = realization_method(scene.faces, method)
+    engine = realization_method(len(scene.faces), method)
     if engine == "beams":
         from rcs_solver.beams_batch import solve_beams_pairs
 

@@ -116,14 +116,14 @@ def test_bad_inputs_are_named():
 
 
 def test_auto_picks_beams_for_flat_realizations_and_rays_for_curved():
-    assert realization_method(trihedral_mesh().faces, "auto") == "beams"
-    assert realization_method(trihedral_mesh().faces, "auto", free_form=True) == "rays"
-    assert realization_method(np.zeros((500, 3)), "auto") == "rays"
-    assert realization_method(trihedral_mesh().faces, "rays") == "rays"
+    assert realization_method(len(trihedral_mesh().faces), "auto") == "beams"
+    assert realization_method(len(trihedral_mesh().faces), "auto", free_form=True) == "rays"
+    assert realization_method(500, "auto") == "rays"
+    assert realization_method(len(trihedral_mesh().faces), "rays") == "rays"
     with pytest.raises(InputError, match="--method"):
-        realization_method(trihedral_mesh().faces, "beams", free_form=True)
+        realization_method(len(trihedral_mesh().faces), "beams", free_form=True)
     with pytest.raises(InputError, match="--method"):
-        realization_method(trihedral_mesh().faces, "exact")
+        realization_method(len(trihedral_mesh().faces), "exact")
 
 
 def test_campaign_beams_agree_with_rays_to_the_ray_grid_noise():

@@ -152,9 +152,10 @@ class CampaignConfig:
     def engine(self) -> str:
         """The solver engine this campaign runs: "beams" or "rays" (``method`` resolved by
         :func:`rcs_solver.campaign.realization_method`; plate defects make curved plates)."""
+        from geometry.fast_mesh import TRIHEDRAL_TRIANGLES
         from rcs_solver.campaign import realization_method
 
-        return realization_method(np.zeros((3, 3)), self.method,
+        return realization_method(TRIHEDRAL_TRIANGLES, self.method,
                                   free_form=self.plate_defects().active)
 
     def active_sources(self) -> tuple[str, ...]:

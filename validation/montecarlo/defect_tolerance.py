@@ -480,10 +480,11 @@ class DefectToleranceConfig:
     def engine_for(self, defect: str) -> str:
         """The engine that solves one row: ``method`` resolved for the flat-plate rows
         (orientation, leg, dihedral), rays for the curved, rough or gapped plates."""
+        from geometry.fast_mesh import TRIHEDRAL_TRIANGLES
         from rcs_solver.campaign import realization_method
 
         flat = defect in ("orientation", "leg", "dihedral")
-        return realization_method(np.zeros((3, 3)), self.method if flat else "rays")
+        return realization_method(TRIHEDRAL_TRIANGLES, self.method if flat else "rays")
 
     def spreads_config(self):
         """The :class:`~validation.montecarlo.tolerance.ToleranceConfig` of the same legs, band,

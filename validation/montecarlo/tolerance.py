@@ -266,7 +266,7 @@ class BandEvaluator:
         self._SlotScene = SlotScene
         perfect = trihedral_mesh((self.leg_m,) * 3)
         self.faces = np.asarray(perfect.faces)
-        self.method = realization_method(self.faces, method)
+        self.method = realization_method(len(self.faces), method)
         self.settings = {"rays_per_wavelength": rays_per_wavelength,
                          "max_bounces": max_bounces, "orders": list(orders),
                          "method": self.method}
