@@ -11,12 +11,29 @@
 # It creates .venv when missing, installs the Debian libraries that Mitsuba's LLVM backend
 # (libLLVM) and OpenCascade (libGL, libX11) load and Chromium (the headless browser the test
 # suite opens the HTML report in), and (re)installs the package when pyproject.toml changed
-# since the last install.
+# since the last install. Each set-up step prints one line; apt-get's and pip's output goes to
+# .venv/setup.log, whose path is printed when a step fails.
 set -euo pipefail
 cd "$(dirname "$0")"
 ROOT=$(pwd)
 
 have_lib() { ldconfig -p 2>/dev/null | grep -q "$1"; }
+
+# Set-up prints one line per step; what apt-get and pip print goes to $SETUP_LOG, whose path
+# is named when a step fails (issue 23 §7).
+SETUP_LOG=.venv/setup.log
+
+step() {  # step "what it does" command args...: one line, the command's output into the log
+    local what=$1
+    shift
+    mkdir -p .venv
+    echo "run.sh: $what" >&2
+    printf '\n=== %s: %s\n' "$(date -u +%FT%TZ)" "$what" >> "$SETUP_LOG"
+    if ! "$@" >> "$SETUP_LOG" 2>&1; then
+        echo "run.sh: failed: $what; its output is in $ROOT/$SETUP_LOG" >&2
+        exit 1
+    fi
+}
 
 ensure_system_libs() {
     local missing=()
@@ -27,11 +44,12 @@ ensure_system_libs() {
     have_lib 'libgomp.so.1' || missing+=(libgomp1)
     command -v chromium >/dev/null 2>&1 || missing+=(chromium)
     if ((${#missing[@]})); then
-        echo "run.sh: installing system libraries: ${missing[*]}" >&2
-        local sudo=""
-        [[ $(id -u) -ne 0 ]] && sudo="sudo"
-        $sudo apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+        local sudo=()
+        [[ $(id -u) -ne 0 ]] && sudo=(sudo)
+        step "updating the apt package lists" "${sudo[@]}" apt-get update -q
+        step "installing system libraries: ${missing[*]}" \
+            "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive \
+            apt-get install -y -q --no-install-recommends "${missing[@]}"
     fi
 }
 
@@ -39,16 +57,15 @@ ensure_venv() {
     local py=${PYTHON:-python3.11}
     command -v "$py" >/dev/null || py=python3
     if [[ ! -x .venv/bin/python ]]; then
-        echo "run.sh: creating .venv with $py" >&2
-        "$py" -m venv .venv
+        step "creating .venv with $py" "$py" -m venv .venv
     fi
     local stamp=.venv/.cornercal-install-stamp
     local want
     want=$(sha256sum pyproject.toml | cut -d' ' -f1)
     if [[ ! -f $stamp || $(cat "$stamp") != "$want" ]] || ! .venv/bin/python -c 'import geometry, reports' 2>/dev/null; then
-        echo "run.sh: installing cornercal and its dependencies into .venv" >&2
-        .venv/bin/python -m pip install -q --upgrade pip
-        .venv/bin/python -m pip install -q -e ".[dev]"
+        step "upgrading pip in .venv" .venv/bin/python -m pip install --upgrade pip
+        step "installing cornercal and its dependencies into .venv (a few minutes)" \
+            .venv/bin/python -m pip install -e ".[dev]"
         echo "$want" > "$stamp"
     fi
 }

@@ -374,34 +374,46 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     if stats is not None:
         stats.update(counters)
 
+    attrs = solution_attrs(
+        "rays", "shooting and bouncing rays with physical-optics re-radiation at every hit "
+        "(Ling, Chou & Lee 1989), exact footprint integral, shadow rays",
+        mb, sel, target.n_faces, elapsed, target_attrs, title="cornercal PO-SBR monostatic RCS",
+        mitsuba_variant=chosen, mitsuba_version=mi.__version__, drjit_version=dr.__version__,
+        rays_per_wavelength=rpw, ray_spacing_m=spacing_m,
+        max_rays_per_batch=int(max_rays_per_batch), rays_total=counters["rays"],
+        hits_total=counters["hits"])
+    n_rays = plan.n_rays.reshape(len(theta), len(phi))
+    return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+
+
+def solution_attrs(method: str, description: str, max_bounces: int, orders, n_faces: int,
+                   solve_seconds: float, target_attrs: dict | None, *,
+                   title: str = "cornercal PO monostatic RCS", **engine_attrs) -> dict:
+    """The attributes every :class:`Solution` carries, whichever engine made it: the engine
+    (``method``: "rays" or "beams", and one sentence of what it does), the conventions
+    (CONVENTIONS.md: exp(+jωt), phase at the frame's origin, V = θ̂ and H = φ̂), the bounce
+    limit and orders kept, the mesh's face count, the solve's wall seconds, the engine's own
+    keys (``engine_attrs``), and each ``target_attrs`` item as ``target_<key>`` (non-scalars
+    as text). ``package_version`` and ``git_commit`` are filled in by :meth:`Solution.dataset`.
+    """
     attrs = {
-        "title": "cornercal PO-SBR monostatic RCS",
-        "method": "rays",
-        "method_description": "shooting and bouncing rays with physical-optics re-radiation at "
-                              "every hit (Ling, Chou & Lee 1989), exact footprint integral, "
-                              "shadow rays",
-        "package_version": None,  # filled in by Solution.dataset()
+        "title": title,
+        "method": method,
+        "method_description": description,
+        "package_version": None,
         "git_commit": None,
-        "mitsuba_variant": chosen,
-        "mitsuba_version": mi.__version__,
-        "drjit_version": dr.__version__,
-        "rays_per_wavelength": rpw,
-        "ray_spacing_m": spacing_m,
-        "max_bounces": mb,
-        "orders": ",".join(str(o) for o in sel),
-        "max_rays_per_batch": int(max_rays_per_batch),
+        "max_bounces": int(max_bounces),
+        "orders": ",".join(str(o) for o in orders),
         "time_convention": "exp(+j omega t)",
         "phase_reference": "origin of the reflector frame",
         "polarization_basis": "V=theta_hat, H=phi_hat (rx and tx)",
-        "n_faces": target.n_faces,
-        "rays_total": counters["rays"],
-        "hits_total": counters["hits"],
-        "solve_seconds": elapsed,
+        "n_faces": int(n_faces),
+        **engine_attrs,
+        "solve_seconds": float(solve_seconds),
     }
     for key, value in (target_attrs or {}).items():
         attrs[f"target_{key}"] = value if isinstance(value, str | int | float) else str(value)
-    n_rays = plan.n_rays.reshape(len(theta), len(phi))
-    return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+    return attrs
 
 
 #: The engines a caller may ask for (``--method``); ``auto`` picks one per target.
@@ -459,7 +471,7 @@ def beam_parts(mesh, free_form: bool = False):
     if isinstance(mesh, TargetScene):
         return None, "needs the target's mesh, not a prebuilt ray-tracing scene"
     from rcs_solver.beams import MAX_PARTS
-    from rcs_solver.beams_faces import planar_parts
+    from rcs_solver.beams_faces import part_refusal, planar_parts
     from rcs_solver.scene import check_mesh
 
     vertices, faces = check_mesh(mesh)
@@ -469,16 +481,8 @@ def beam_parts(mesh, free_form: bool = False):
                       f"{len(faces)} triangles lie in about {planes} planes: a curved surface "
                       "has one per triangle")
     parts = planar_parts(vertices, faces)
-    if parts.n_parts > MAX_PARTS:
-        return None, (f"takes at most {MAX_PARTS} flat convex plate parts and this target has "
-                      f"{parts.n_parts} (in {parts.n_faces} planar faces): a curved surface "
-                      "has one per triangle")
-    from rcs_solver.beams_faces import crossing_pairs
-
-    if crossing_pairs(parts):
-        return None, ("cannot yet take plates that pass through another plate's plane (e.g. "
-                      "overlapping boxes whose faces merge across a wall)")
-    return parts, None
+    reason = part_refusal(parts, MAX_PARTS)
+    return (None, reason) if reason is not None else (parts, None)
 
 
 def resolve_method(mesh, method: str = DEFAULT_METHOD, free_form: bool = False):

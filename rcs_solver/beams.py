@@ -55,6 +55,7 @@ from rcs_solver.api import (
     DEFAULT_RAYS_PER_WAVELENGTH,
     Solution,
     check_request_memory,
+    solution_attrs,
     validate_angles,
     validate_frequencies,
     validate_settings,
@@ -421,6 +422,12 @@ class _Tracer:
         w_plane = (w[:, :, None] * self._at(p.basis[:, q], g)).sum(axis=1)  # in-plane r̂ − d̂
         path = (w * self._at(p.origin_m[:, q], g)).sum(axis=1) - beams.c   # (M,) m
         orientation = np.sign(signed_area(beams.verts))
+        # J = 2 n̂ × H with n̂ on the lit side (n̂·d̂ < 0), as the ray engine's two-sided hits.
+        # P is linear in n̂ and the integral above is unsigned (orientation), so a part stored
+        # with the other normal (a face merged with a coplanar end cap of another box, a plate
+        # wound backwards, a plate lit from behind) radiated with the wrong sign until
+        # 2026-12-21: a thick square trihedral's triple bounce came out 14.4 dBsm, not 23.96
+        n = np.where(((beams.d * n).sum(axis=1) > 0.0)[:, None], -n, n)
         pol = polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs])
         bucket = order_bucket(order)
         # frequencies in chunks: (M, F, K) temporaries stay below ~2^21 elements
@@ -534,26 +541,11 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     counters["seconds"] = elapsed
     if stats is not None:
         stats.update(counters)
-    attrs = {
-        "title": "cornercal PO monostatic RCS",
-        "method": "beams",
-        "method_description": "exact polygon-beam tracing of flat plates (clipping per bounce) "
-                              "with closed-form PO of every footprint (Gordon 1975)",
-        "package_version": None,  # filled in by Solution.dataset()
-        "git_commit": None,
-        "max_bounces": mb,
-        "orders": ",".join(str(o) for o in sel),
-        "time_convention": "exp(+j omega t)",
-        "phase_reference": "origin of the reflector frame",
-        "polarization_basis": "V=theta_hat, H=phi_hat (rx and tx)",
-        "n_faces": parts.n_faces,
-        "n_parts": parts.n_parts,
-        "beam_pieces_total": int(counters["pieces"]),
-        "threads": int(threads),
-        "solve_seconds": elapsed,
-    }
-    for key, value in (target_attrs or {}).items():
-        attrs[f"target_{key}"] = value if isinstance(value, str | int | float) else str(value)
+    attrs = solution_attrs(
+        "beams", "exact polygon-beam tracing of flat plates (clipping per bounce) with "
+        "closed-form PO of every footprint (Gordon 1975)", mb, sel, parts.n_faces, elapsed,
+        target_attrs, n_parts=parts.n_parts, beam_pieces_total=int(counters["pieces"]),
+        threads=int(threads))
     n_rays = np.zeros((len(theta), len(phi)), dtype=np.int64)
     return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
 
@@ -561,12 +553,3 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
 def solve_beams_dataset(mesh, freq_hz, theta_rad, phi_rad, **kwargs):
     """:func:`solve_beams` as the xarray Dataset (what :func:`rcs_solver.api.solve` returns)."""
     return solve_beams(mesh, freq_hz, theta_rad, phi_rad, **kwargs).dataset()
-
-
-def beams_applicable(mesh, max_parts: int = MAX_PARTS) -> bool:
-    """Whether the beam engine takes ``mesh`` (at most ``max_parts`` convex planar parts)."""
-    try:
-        vertices, faces = check_mesh(mesh)
-    except InputError:
-        return False
-    return planar_parts(vertices, faces).n_parts <= max_parts

@@ -211,12 +211,13 @@ def crossing_pairs(parts: PlanarParts) -> list[tuple[int, int]]:
     """(a, b) pairs where part b passes through the plane of part a (not one plane): vertices
     of b on both sides of it by more than :data:`CROSSING_REL_TOL` × size.
 
-    Plates that meet along edges (every trihedral, zero-thickness or thick slabs) only touch
-    each other's planes. A crossing comes, e.g., from coplanar faces merged across another
-    plate: three overlapping CadQuery boxes, whose floor face runs on under the walls. The beam
-    tracer gives a wrong triple bounce on such a target (found 2026-12-21: 14.4 dBsm against
-    the rays' 23.9 at l = 0.1 m; not yet explained), so it is refused there and ``auto`` takes
-    the rays."""
+    Plates that meet along edges (every zero-thickness trihedral) only touch each other's
+    planes. A crossing comes from coplanar faces merged across another plate, e.g. the boxes
+    of a thick trihedral whose inner face merges with a neighbouring box's end cap. The beam
+    tracer takes such targets since 2026-12-21: the wrong triple bounce once found on them
+    (14.4 dBsm against 23.96) was the sign of the PO current on a part stored with the other
+    normal (:meth:`rcs_solver.beams._Tracer.radiate`), not the crossing. A geometric fact
+    for tests and diagnostics; :func:`part_refusal` refuses only coplanar overlaps."""
     tol = CROSSING_REL_TOL * parts.size_m
     out = []
     for b, poly in enumerate(parts.polygons):
@@ -229,16 +230,74 @@ def crossing_pairs(parts: PlanarParts) -> list[tuple[int, int]]:
     return out
 
 
-def check_part_count(parts: PlanarParts, max_parts: int) -> None:
-    """Refuse a mesh the beam engine is not meant for: more convex planar parts than
-    ``max_parts``, or a plate part that passes through another's plane
-    (:func:`crossing_pairs`)."""
+#: Two coplanar parts overlap when their intersection (each edge moved inward by
+#: :data:`CROSSING_REL_TOL` × size, so parts that only touch along an edge do not) is larger
+#: than this × size².
+OVERLAP_AREA_REL_TOL = 1e-9
+
+
+def _convex_intersection(poly: np.ndarray, alpha: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """``poly`` (K, 2) ∩ {α_i·y + γ_i ≥ 0 for every i} (Sutherland–Hodgman, convex)."""
+    out = poly
+    for a, g in zip(alpha, gamma, strict=True):
+        if len(out) == 0:
+            break
+        s = out @ a + g
+        nxt, s_nxt = np.roll(out, -1, axis=0), np.roll(s, -1)
+        keep = []
+        for y, sy, y2, sy2 in zip(out, s, nxt, s_nxt, strict=True):
+            if sy >= 0:
+                keep.append(y)
+            if (sy >= 0) != (sy2 >= 0):
+                keep.append(y + (y2 - y) * (sy / (sy - sy2)))
+        out = np.array(keep).reshape(-1, 2)
+    return out
+
+
+def coplanar_overlaps(parts: PlanarParts) -> list[tuple[int, int]]:
+    """(a, b) pairs of parts of different faces in one plane whose areas overlap, as the
+    coincident outer faces of boxes that interpenetrate do (a floor box's bottom and the wall
+    boxes' bottoms at the same depth). The beam tracer would radiate that area twice (no part
+    shadows a coplanar one), so :func:`part_refusal` refuses it; rays hit one triangle."""
+    tol = CROSSING_REL_TOL * parts.size_m
+    cos = parts.normal @ parts.normal.T
+    sign = np.where(cos < 0, -1.0, 1.0)
+    coplanar = (np.abs(cos) > 1.0 - 1e-12) & \
+        (np.abs(parts.offset_m[:, None] - sign * parts.offset_m[None, :]) <= tol)
+    out = []
+    for a, b in zip(*np.nonzero(np.triu(coplanar, 1)), strict=True):
+        if parts.face[a] == parts.face[b]:
+            continue  # the convex parts of one face are disjoint by construction
+        # part a's edge half-planes in b's plane coordinates: y_a = R y_b + t
+        r = parts.basis[a].T @ parts.basis[b]
+        t = parts.basis[a].T @ (parts.origin_m[b] - parts.origin_m[a])
+        alpha = parts.edge_alpha[a] @ r
+        gamma = parts.edge_alpha[a] @ t + parts.edge_gamma[a] - tol
+        common = _convex_intersection(parts.polygons[b], alpha, gamma)
+        if len(common) >= 3 and abs(polygon_area(common)) > OVERLAP_AREA_REL_TOL * \
+                parts.size_m ** 2:
+            out.append((int(a), int(b)))
+    return out
+
+
+def part_refusal(parts: PlanarParts, max_parts: int) -> str | None:
+    """Why the beam engine does not take ``parts`` (a sentence completing "beams ..."), or
+    None where it does: more convex planar parts than ``max_parts``, or coplanar parts of
+    different faces that overlap (:func:`coplanar_overlaps`)."""
     if parts.n_parts > max_parts:
-        raise InputError("--method", f"beams needs a target of at most {max_parts} flat convex "
-                         "plate parts (a free-form surface has one per triangle): use rays",
-                         f"{parts.n_parts} parts in {parts.n_faces} planar faces")
-    crossing = crossing_pairs(parts)
-    if crossing:
-        raise InputError("--method", "beams cannot yet take plates that pass through another "
-                         "plate's plane (e.g. overlapping boxes whose faces merge across a "
-                         "wall): use rays", f"{len(crossing)} crossing part pair(s)")
+        return (f"takes at most {max_parts} flat convex plate parts and this target has "
+                f"{parts.n_parts} (in {parts.n_faces} planar faces): a free-form surface has "
+                "one per triangle")
+    overlaps = coplanar_overlaps(parts)
+    if overlaps:
+        return (f"cannot take coplanar faces that overlap ({len(overlaps)} pair(s), e.g. "
+                "solids that interpenetrate: the overlap would radiate twice)")
+    return None
+
+
+def check_part_count(parts: PlanarParts, max_parts: int) -> None:
+    """Refuse (:class:`InputError` naming ``--method``) a mesh the beam engine is not meant
+    for (:func:`part_refusal`)."""
+    reason = part_refusal(parts, max_parts)
+    if reason is not None:
+        raise InputError("--method", f"beams {reason}: use rays", parts.n_parts)

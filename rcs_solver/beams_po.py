@@ -103,9 +103,10 @@ def polarization_factors(d: np.ndarray, n: np.ndarray, fields: np.ndarray,
                          receive: np.ndarray) -> np.ndarray:
     """P[rx, tx] = 2[(p̂·d̂)(n̂·ê_tx) − (p̂·ê_tx)(n̂·d̂)], (M, 2, 2).
 
-    ``d`` (M, 3) incoming direction, ``n`` (3,) or (M, 3) normal (either side: P is linear in
-    n̂ twice over, so it does not depend on the sign), ``fields`` (M, 2, 3) ê_V, ê_H on the
-    footprint, ``receive`` (M, 2, 3) θ̂, φ̂ at the radar."""
+    ``d`` (M, 3) incoming direction, ``n`` (3,) or (M, 3) the normal **on the lit side**
+    (n̂·d̂ < 0): P is linear in n̂, so the other side's normal flips the sign of the current
+    (J = 2 n̂ × H), ``fields`` (M, 2, 3) ê_V, ê_H on the footprint, ``receive`` (M, 2, 3) θ̂, φ̂
+    at the radar."""
     n = np.broadcast_to(n, d.shape)
     pd = (receive * d[:, None, :]).sum(axis=2)               # p̂·d̂ (M, rx)
     ne = (fields * n[:, None, :]).sum(axis=2)                # n̂·ê (M, tx)

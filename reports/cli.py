@@ -33,6 +33,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # click's plain help layout: it wraps every line at the terminal width and never cuts a
+    # value list or an option name with "…" (Typer's rich panels do, at 80 columns)
+    rich_markup_mode=None,
 )
 
 
@@ -87,14 +90,98 @@ def invoked_command(argv: list[str]) -> str | None:
     return next((word for word in argv if not word.startswith("-")), None)
 
 
+#: What each command's exit codes mean (issue 23 §5), shown at the foot of its ``--help``.
+_VERDICT = {"validate": "0 every check passed, 1 a check failed",
+            "report": "0 every check passed, 1 a check failed",
+            "verify": "0 PASS (loss within budget, drawing tolerances met), 1 FAIL"}
+EXIT_CODES_HELP = ("Exit codes: {ok}; 2 bad input (one line on stderr naming the option and "
+                   "the allowed range); 3 internal error (a full disk, out of memory, a bug; "
+                   "cornercal --debug shows the traceback); 130 interrupted.")
+_BATCH_NOTE = " With --batch: 0 every request answered, 2 one was refused, 3 one failed inside."
+
+#: Metavars by option name: types read as words (<path>, <GHz>, <m>, <deg>), never <str>.
+METAVARS = {
+    "--freq": "<Hz|GHz>", "--theta-deg": "<deg>", "--phi-deg": "<deg>", "--leg": "<m>",
+    "--legs": "<m,m,m>", "--skew-deg": "<deg,deg,deg>", "--thickness": "<m>",
+    "--pose-deg": "<deg,deg,deg>", "--size": "<m,m>", "--fold-deg": "<deg>",
+    "--radius": "<m>", "--unit": "<unit>", "--method": "<engine>", "--variant": "<variant>",
+    "--orders": "<orders>", "--bow-mm": "<mm>", "--flatness-mm": "<mm>",
+    "--roughness-um": "<µm>", "--corr-mm": "<mm>", "--seam-gap-mm": "<mm>",
+    "--band": "<GHz-GHz>", "--target": "<kind>", "--profile": "<profile>",
+    "--suite": "<suite>", "--radar": "<preset|path>", "--snr-db": "<dB>",
+    "--pulse-us": "<µs>", "--scheduler": "<address>", "--workers": "<int>",
+    "--families": "<list>", "--defects": "<list>", "--leg-mode": "<mode>",
+    "--drawing-tolerance": "<key=value>", "--advice-limits": "<mode>", "--loss": "<beta:a,b>",
+    "--loss-samples": "<path[:var]>", "--prior": "<Q0,SQ>", "--model": "<model>",
+    "--polarization": "<pol>", "--classes": "<classes>", "--propagation": "<model>",
+    "--realizations": "<int>", "--seed": "<int>", "--spacing-m": "<m>",
+    "--q": "<ratio>", "--km": "<km>", "--rays-per-wavelength": "<rays/λ>",
+    "--confidence": "<probability>", "--band-points": "<int>", "--bounces": "<int>",
+    "--chunk-size": "<int>", "--q-alarm": "<ratio>", "--q-degraded": "<ratio>",
+    "--tolerance-class": "<classes>", "--cars": "<int>", "--patterns": "<int>",
+    "--calibration-patterns": "<int>", "--lane": "<int>", "--noise-std": "<number>",
+    "--conf": "<probability>",
+}
+_PATH_OPTIONS = ("--mesh", "--out", "--input", "--config", "--batch", "--export", "--report")
+_SUFFIX_UNITS = (("-deg", "<deg>"), ("-mm", "<mm>"), ("-um", "<µm>"), ("-db", "<dB>"),
+                 ("-ghz", "<GHz>"), ("-km", "<km>"), ("-m", "<m>"), ("-s", "<s>"))
+
+
+def _metavar(param) -> str | None:
+    """The word metavar of an option that has none of its own (None: keep Typer's)."""
+    import click
+
+    if getattr(param, "is_flag", False) or getattr(param, "metavar", None):
+        return None
+    name = max(param.opts, key=len)
+    if name in METAVARS:
+        return METAVARS[name]
+    if name in _PATH_OPTIONS or isinstance(param.type, click.Path):
+        return "<path>"
+    for suffix, word in _SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return word
+    if isinstance(param.type, click.types.IntParamType):
+        return "<int>"
+    if isinstance(param.type, click.types.FloatParamType):
+        return "<number>"
+    return f"<{name.lstrip('-').split('-')[-1]}>"
+
+
+def _command_class():
+    """A Typer command class whose options read as words and whose help ends with the exit
+    codes of that command."""
+    from typer.core import TyperCommand
+
+    class WordsCommand(TyperCommand):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            for param in self.params:
+                word = _metavar(param)
+                if word is not None:
+                    param.metavar = word
+            ok = _VERDICT.get(self.name, "0 done")
+            codes = EXIT_CODES_HELP.format(ok=ok) + (_BATCH_NOTE if self.name == "rcs" else "")
+            self.epilog = f"{self.epilog}\n\n{codes}" if self.epilog else codes
+
+    return WordsCommand
+
+
 def _register_commands(command: str | None = None) -> None:
     """Register the sub-commands on :data:`app`: those of ``command``'s module when it is a
-    known sub-command, else all of them."""
+    known sub-command, else all of them; each with word metavars and its exit codes in its
+    help (:func:`_command_class`)."""
     import importlib
 
     names = [COMMAND_MODULE_OF[command]] if command in COMMAND_MODULE_OF else command_modules()
     for name in names:
         importlib.import_module(f"reports.commands.{name}").register(app)
+    from typer.core import TyperCommand
+
+    words = _command_class()
+    for info in app.registered_commands:
+        if info.cls is None or info.cls is TyperCommand:
+            info.cls = words
 
 
 def _one_line(text: str) -> str:

@@ -147,27 +147,82 @@ def test_campaign_beams_agree_with_rays_to_the_ray_grid_noise():
         np.testing.assert_allclose(b[name], r[name], rtol=1e-2, err_msg=name)
 
 
-def test_plates_through_another_plates_plane_go_to_the_rays(tmp_path):
-    """Three overlapping CadQuery boxes (2 mm plates of a square trihedral): coplanar faces merge
-    into a floor that runs on under the walls, a part that crosses the walls' planes. The beam
-    tracer does not yet handle that (its triple bounce came out 9.5 dB low), so ``auto`` takes
-    the rays there and ``beams`` is refused by name; the zero-thickness trihedrals, whose plates
-    only touch along edges, stay on the beams."""
+def _box_trihedral(tmp_path, joint: str, t_mm: float = 2.0, leg_mm: float = 100.0):
+    """A square trihedral of three CadQuery boxes (plates ``t_mm`` thick, inner faces
+    ``leg_mm`` squares), read back from STL in metres. ``butt``: the boxes touch along edges,
+    so a box's inner face merges with a neighbour's coplanar end cap into one part that runs
+    through the other walls' planes; ``overlap``: the boxes interpenetrate at the corner and
+    their outer faces coincide there."""
     import cadquery as cq
     import trimesh
 
-    from rcs_solver.api import resolve_method
-    from rcs_solver.beams_faces import crossing_pairs, planar_parts
-
-    t, big = 2.0, 100.0
-    boxes = [(0, big, 0, big, -t, 0), (-t, 0, 0, big, 0, big), (0, big, -t, 0, 0, big)]
+    t, big = t_mm, leg_mm
+    boxes = {"butt": [(0, big, 0, big, -t, 0), (-t, 0, 0, big, 0, big), (0, big, -t, 0, 0, big)],
+             "overlap": [(-t, big, -t, big, -t, 0), (-t, 0, -t, big, -t, big),
+                         (-t, big, -t, 0, -t, big)]}[joint]
     solids = [cq.Workplane().box(x1 - x0, y1 - y0, z1 - z0, centered=False)
               .translate((x0, y0, z0)).val() for x0, x1, y0, y1, z0, z1 in boxes]
-    path = tmp_path / "boxes.stl"
+    path = tmp_path / f"boxes_{joint}.stl"
     cq.exporters.export(cq.Workplane().add(cq.Compound.makeCompound(solids)), str(path))
     mesh = trimesh.load(path)
     mesh.vertices *= 1e-3
-    assert crossing_pairs(planar_parts(mesh.vertices, mesh.faces))
+    return mesh
+
+
+def test_a_thick_box_trihedral_has_the_square_corners_triple_bounce(tmp_path):
+    """Plates that run through another plate's plane (butt-jointed CadQuery boxes): the beams
+    take them (``auto``), and the triple bounce at boresight is the square trihedral's
+    12π l⁴/λ² (the inner faces are the zero-thickness corner's plates; the rims do not enter a
+    triple bounce there). Until 2026-12-21 it came out 14.4 dBsm, not 23.96: a box's inner face
+    merged with a neighbour's end cap and kept the cap's normal, and the PO current took the
+    sign of the stored normal instead of the lit side's. Tolerance 0.01 dB: the footprints are
+    exact polygons; 1e-3 dB would do, the margin is for the STL's float32 vertices."""
+    from rcs_solver.api import resolve_method
+    from rcs_solver.beams_faces import crossing_pairs, planar_parts
+
+    mesh = _box_trihedral(tmp_path, "butt")
+    assert crossing_pairs(planar_parts(mesh.vertices, mesh.faces))  # the geometry in question
+    assert resolve_method(mesh, "auto")[0] == "beams"
+    sol = solve_beams(mesh, F_HZ, [BORESIGHT_THETA_RAD], [BORESIGHT_PHI_RAD], orders=[3])
+    lam = 299_792_458.0 / F_HZ
+    want_db = 10 * math.log10(12 * math.pi * 0.1 ** 4 / lam ** 2)
+    got_db = 10 * math.log10(abs(sol.s_order[2, 0, 0, 0, 0, 0]) ** 2)
+    assert got_db == pytest.approx(want_db, abs=0.01)
+
+
+@pytest.mark.parametrize("square", [False, True])
+def test_a_plate_wound_backwards_scatters_the_same(square):
+    """The scattered field does not depend on which way a plate's triangles are wound (the
+    stored normal): one plate of a zero-thickness trihedral reversed gives the same S, every
+    order, over directions that light the plates from the front and from behind (θ to 170°).
+    Round-off tolerance (1e-9 of the peak): the same polygons are traced either way."""
+    import trimesh
+
+    mesh = trihedral_mesh(square=square)
+    faces = np.array(mesh.faces).copy()
+    plate = np.abs(mesh.face_normals[:, 1]) > 0.9                # the zx plate (n̂ = ±ŷ)
+    assert plate.any() and not plate.all()
+    faces[plate] = faces[plate][:, ::-1]
+    flipped = trimesh.Trimesh(mesh.vertices, faces, process=False)
+    th = np.radians([10.0, 54.7356, 80.0, 120.0, 170.0])
+    ph = np.radians([20.0, 45.0, 100.0, 250.0])
+    a = solve_beams(mesh, F_HZ, th, ph).s_order
+    b = solve_beams(flipped, F_HZ, th, ph).s_order
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max())
+
+
+def test_coincident_faces_of_interpenetrating_boxes_go_to_the_rays(tmp_path):
+    """Boxes that interpenetrate at the corner have outer faces that coincide there (the
+    floor's bottom and the walls' bottom strips, one plane): the beams would radiate that area
+    twice, so ``auto`` takes the rays and ``beams`` is refused by name; the zero-thickness
+    trihedrals stay on the beams."""
+    from rcs_solver.api import resolve_method
+    from rcs_solver.beams_faces import coplanar_overlaps, planar_parts
+
+    mesh = _box_trihedral(tmp_path, "overlap")
+    assert coplanar_overlaps(planar_parts(mesh.vertices, mesh.faces))
+    assert not coplanar_overlaps(planar_parts(*(lambda m: (m.vertices, m.faces))(
+        _box_trihedral(tmp_path, "butt"))))
     assert resolve_method(mesh, "auto")[0] == "rays"
     with pytest.raises(InputError, match="--method"):
         resolve_method(mesh, "beams")

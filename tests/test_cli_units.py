@@ -126,6 +126,17 @@ def test_a_target_far_below_the_wavelength_is_refused_with_the_unit_hint(rcs):
     assert "77 Hz" in line
 
 
+def test_a_pattern_on_dask_is_refused_below_two_wavelengths_before_any_cluster(pattern,
+                                                                                tmp_path):
+    """``pattern --workers N`` makes the same refusal as the in-process command, on the client
+    before a cluster starts (an unreachable scheduler address proves none was asked for)."""
+    out = tmp_path / "p.nc"
+    for engine in (("--workers", "2"), ("--scheduler", "tcp://127.0.0.1:9")):
+        one_line_error(*pattern("--freq", "77", "--out", str(out), *engine), "--freq",
+                       "λ = 3.9e6 m", "did you mean 77GHz?")
+        assert not out.exists()
+
+
 def test_the_size_limit_is_two_wavelengths_of_the_lowest_frequency(rcs):
     # The 0.1 m trihedral's bounding sphere (centre of its 0.1 m cube, through the apex) is
     # √3·0.1 m = 0.1732 m across: 2 λ at f = 2c / 0.1732 m = 3.46 GHz. 4 GHz passes (2.3 λ),

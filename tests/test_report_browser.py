@@ -327,3 +327,90 @@ def test_missing_chromium_skips_outside_ci_and_fails_under_ci(monkeypatch, ci):
     expected = pytest.fail.Exception if ci else pytest.skip.Exception
     with pytest.raises(expected, match="Chromium is not installed"):
         require_chromium()
+
+
+# -- the first screen (issue 23 item 8) --------------------------------------------------------
+
+#: The window of a radar engineer's laptop: what shows before any scrolling.
+FIRST_SCREEN = (1400, 900)
+#: What the first screen must show: the boresight σ against eq. 2.2, the solver against the
+#: closed forms (the figure's top), the tolerance verdicts and the counts by suite.
+HEADLINE_IDS = ("boresight", "boresight-sigma", "summary-figure", "tolerance-verdicts",
+                "suite-counts")
+
+
+def first_screen(binary: str, html: Path, png: Path) -> dict:
+    """Open ``html`` in a 1400×900 window, save a screenshot of it to ``png`` and return, per
+    element id, its bounding box and whether it is rendered (display, visibility, size)."""
+    import base64
+
+    width, height = FIRST_SCREEN
+    browser = Browser(binary)
+    try:
+        target = browser.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+        session = browser.send("Target.attachToTarget",
+                               {"targetId": target, "flatten": True})["sessionId"]
+        for domain in ("Page", "Runtime"):
+            browser.send(f"{domain}.enable", session=session)
+        browser.send("Emulation.setDeviceMetricsOverride",
+                     {"width": width, "height": height, "deviceScaleFactor": 1,
+                      "mobile": False}, session=session)
+        browser.send("Page.navigate", {"url": html.resolve().as_uri()}, session=session)
+        browser.wait_for("Page.loadEventFired")
+        browser.drain(0.3)
+        probe = """const ids = IDS; JSON.stringify({
+            viewport: [window.innerWidth, window.innerHeight], scroll: window.scrollY,
+            boxes: Object.fromEntries(ids.map(id => {
+                const e = document.getElementById(id);
+                if (!e) return [id, null];
+                const r = e.getBoundingClientRect(), s = getComputedStyle(e);
+                const img = e.querySelector('img');
+                return [id, {top: r.top, left: r.left, bottom: r.bottom, right: r.right,
+                    width: r.width, height: r.height, text: e.innerText.slice(0, 400),
+                    visible: s.display !== 'none' && s.visibility !== 'hidden'
+                        && Number(s.opacity) > 0 && r.width > 0 && r.height > 0,
+                    image: img ? {complete: img.complete, width: img.naturalWidth,
+                        top: img.getBoundingClientRect().top} : null}];
+            })),
+        })""".replace("IDS", json.dumps(list(HEADLINE_IDS)))
+        result = browser.send("Runtime.evaluate", {"expression": probe, "returnByValue": True},
+                              session=session)
+        shot = browser.send("Page.captureScreenshot", {"format": "png"}, session=session)
+        png.write_bytes(base64.b64decode(shot["data"]))
+        return json.loads(result["result"]["value"])
+    finally:
+        browser.close()
+
+
+def assert_headline_above_the_fold(page: dict, png: Path) -> None:
+    width, height = FIRST_SCREEN
+    assert page["viewport"] == [width, height] and page["scroll"] == 0
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in HEADLINE_IDS:
+        box = page["boxes"][name]
+        assert box is not None, f"#{name} is not on the page (screenshot {png})"
+        assert box["visible"], f"#{name} is not rendered: {box} (screenshot {png})"
+        assert 0 <= box["top"] < height and box["left"] >= 0 and box["right"] <= width, \
+            f"#{name} starts outside the first {width}×{height} screen: {box} ({png})"
+    for name in ("boresight", "tolerance-verdicts", "suite-counts"):  # wholly in view
+        assert page["boxes"][name]["bottom"] <= height, \
+            f"#{name} runs below the first screen: {page['boxes'][name]} ({png})"
+    image = page["boxes"]["summary-figure"]["image"]
+    assert image and image["complete"] and image["width"] > 0 and image["top"] < height - 200
+
+
+@pytest.mark.slow
+def test_quick_report_first_screen_shows_the_headline(quick_report, tmp_path):
+    """The quick report at 1400×900 in Chromium: the boresight σ ± its uncertainty against
+    eq. 2.2, the solver-against-closed-forms figure, the tolerance verdicts and the counts by
+    suite are all on the first screen (screenshot: first_screen.png in tmp_path)."""
+    binary = require_chromium()
+    png = tmp_path / "first_screen.png"
+    page = first_screen(binary, quick_report.out / "index.html", png)
+    assert_headline_above_the_fold(page, png)
+    text = page["boxes"]["boresight"]["text"]
+    assert "eq. (2.2)" in text and "dBsm" in text and "±" in text, text
+    records = json.loads((quick_report.out / "checks.json").read_text())
+    t = tally_of(records)
+    assert f"{t['n_passed']} of {t['n_checks']} checks passed" in \
+        page["boxes"]["suite-counts"]["text"]

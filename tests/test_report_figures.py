@@ -11,6 +11,10 @@ with the solver's samples) are drawn from small synthetic datasets with the same
 from __future__ import annotations
 
 import math
+import os
+import re
+import warnings as _warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -220,3 +224,125 @@ def test_categories_only_are_a_table():
                     coords={"factor": ["N", "K"], "source": ["closed form", "thesis"]})
     assert figs.kind_of(ds) == "table"
 
+
+
+# -- every figure of both profiles, as a person reads it (issue 23 item 9) ----------------------
+
+#: Axis labels that say nothing about the physics: a generic plot of a table.
+VAGUE_LABEL = re.compile(r"\b(value|case|index)\b", re.IGNORECASE)
+
+
+def figure_problems(ds, stem: str) -> list[str]:
+    """What a reader would find wrong in the figure of ``ds``, drawn with every warning an
+    error: a vague axis label, tick labels whose drawn boxes overlap, no caption, no title, a
+    raw variable name in a legend, a figure that fails to draw. [] for a table."""
+    with _warnings.catch_warnings():
+        _warnings.simplefilter("error")  # a matplotlib (or numpy) warning fails the figure
+        try:
+            fig, result = figs.draw(ds)
+            if fig is None:
+                if result.error:
+                    return [f"{stem}: {result.error}"]
+                return [] if figs.caption_of(ds) else [f"{stem}: a table without a caption"]
+            fig.savefig(Path(os.devnull), format="png", dpi=100)
+            clashes = figs.overlapping_ticks(fig)
+        except Exception as exc:  # noqa: BLE001 - reported as the figure's problem
+            return [f"{stem}: {type(exc).__name__}: {exc}"]
+    out = [f"{stem}: overlapping tick labels, {c}" for c in clashes]
+    if not figs.caption_of(ds):
+        out.append(f"{stem}: no caption")
+    if not (fig._suptitle and fig._suptitle.get_text().strip()):
+        out.append(f"{stem}: no title stating the case")
+    out += [f"{stem}: {w}" for w in result.warnings]
+    for k, ax in enumerate(fig.axes):
+        labels = (("x", ax.get_xlabel()), ("y", ax.get_ylabel()))
+        for which, label in labels:
+            if VAGUE_LABEL.search(label):
+                out.append(f"{stem}: axes {k} {which} label {label!r}")
+        if getattr(ax, "_colorbar", None) is not None:  # a colour bar: its one long axis
+            if not any(label.strip() for _, label in labels):
+                out.append(f"{stem}: colour bar {k} has no label")
+            continue
+        for which, label in labels:
+            if not label.strip() and ax.has_data():
+                out.append(f"{stem}: axes {k} has no {which} label")
+    return out
+
+
+def report_datasets(out: Path) -> list[Path]:
+    """The netCDF datasets of a report folder, and of the folder the gate's split full profile
+    wrote beside it (tests/conftest.py's SplitReport: ``<out>-own``)."""
+    folders = [out, out.parent / f"{out.name}-own"]
+    return sorted(p for f in folders for p in (f / "data").glob("*.nc"))
+
+
+def _every_figure(report) -> list[str]:
+    assert report.out is not None and (report.out / "index.html").is_file(), \
+        report.stderr[-2000:]
+    files = report_datasets(report.out)
+    assert files, "the report has datasets"
+    problems = []
+    for path in files:
+        problems += figure_problems(figs.read_dataset(path), path.stem)
+    html = (report.out / "index.html").read_text(encoding="utf-8")
+    for caption in re.findall(r"<figcaption>(.*?)</figcaption>", html, re.S):
+        if not re.sub(r"<b>.*?</b>", "", caption).strip():
+            problems.append(f"index.html: a figure without a caption: {caption[:80]}")
+    return problems
+
+
+@pytest.mark.slow
+def test_every_quick_figure_is_readable(quick_report):
+    problems = _every_figure(quick_report)
+    assert problems == [], "\n".join(problems)
+
+
+@pytest.mark.slow
+def test_every_full_figure_is_readable(full_report):
+    problems = _every_figure(full_report)
+    assert problems == [], "\n".join(problems)
+
+
+def test_figure_rules_catch_a_generic_plot_of_a_table():
+    """The named bad example of issue 23: "value" over "case" 0, 1, 2, no caption."""
+    ds = xr.Dataset({"a": ("case", [1.0, 0.9, 0.7], {"units": "1", "label": "a"}),
+                     "b": ("case", [1.0, 0.8, 0.6], {"units": "1", "label": "b"})},
+                    coords={"case": np.arange(3)}, attrs={"figure_kind": "line"})
+    problems = figure_problems(ds, "bad")
+    assert any("no caption" in p for p in problems)
+    assert any("label 'case'" in p for p in problems)
+
+
+def test_overlapping_tick_labels_are_found_and_untangled():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3, 2), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.set_xticks(range(8), [f"a long tick label {k}" for k in range(8)])
+    assert figs.overlapping_ticks(fig)
+    ds = xr.Dataset({"L_db": ("gap", [-0.1, -0.3, -0.6, -1.0, -1.5, -2.2, -3.0, -4.0],
+                              {"units": "dB", "label": "solver"})},
+                    coords={"gap": ("gap", np.linspace(0.5e-3, 10e-3, 8),
+                                    {"units": "m", "long_name": "seam gap G"})},
+                    attrs={"figure_kind": "line", "caption": "Seam gaps, l = 0.1 m, 77 GHz: x"})
+    fig, _ = figs.draw(ds)
+    assert fig.axes[0].get_xlabel() == "seam gap G [mm]"  # drawing units, not metres
+    assert figs.overlapping_ticks(fig) == []
+    assert figure_problems(ds, "seam") == []
+
+
+def test_a_long_legend_leaves_the_axes_their_room():
+    """Chapter 3's overlays: legend entries of 150 characters collapsed the constrained layout
+    ("axes sizes collapsed to zero"); they are wrapped now."""
+    x = np.linspace(0.0, 1.0, 60)
+    long = ("seed Beta(3.103, 0.8455): (3.80) of the seed's printed L_ori and Table 3.1 fits "
+            "(Fig. 3.31 prints its values only in the figure)")
+    ds = xr.Dataset({f"v{k}": ("L", x ** (k + 1), {"units": "1", "label": long + f" {k}",
+                                                 "long_name": "probability density"})
+                     for k in range(5)},
+                    coords={"L": ("L", x, {"units": "1", "long_name": "loss factor L"})},
+                    attrs={"figure_kind": "line", "figure_x": "L",
+                           "caption": "L_total, σ_δ = 0.5°, l = 0.1 m: a test"})
+    assert figure_problems(ds, "overlay") == []

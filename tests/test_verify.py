@@ -213,21 +213,53 @@ def test_bad_drawing_tolerance_is_one_line_exit_2(verify_run, tmp_path, bad):
 
 
 @pytest.mark.slow
-def test_advice_limits_are_the_tolerance_tables(tmp_path):
+def test_advice_limits_are_the_tolerance_tables(tmp_path, monkeypatch):
     """``--advice-limits table``: the flatness, seam and dihedral advice limits are the
     numbers ``cornercal tolerance`` computes for that leg and band (the same functions and
-    settings), so the two commands cannot disagree."""
+    settings), so the two commands cannot disagree.
+
+    Each search runs once (minutes): verify's calls into the tolerance table's functions are
+    recorded, their settings compared with the table's defaults (``DefectToleranceConfig``),
+    and the advice compared with what those calls returned; an empty limit cache makes verify
+    compute them rather than read a stored file."""
     from reports.commands import verify_cmd
     from validation.montecarlo import defect_tolerance as dt
 
+    monkeypatch.setenv("CORNERCAL_CACHE_DIR", str(tmp_path / "cache"))
+    verify_cmd._flatness_limits.cache_clear()
+    verify_cmd._table_row.cache_clear()
+    calls = {"flatness": [], "table": []}
+    real_flatness, real_table = dt.flatness_limits, dt.defect_tolerance_table
+
+    def flatness_spy(*args, **kwargs):
+        out = real_flatness(*args, **kwargs)
+        calls["flatness"].append((args, kwargs, out))
+        return out
+
+    def table_spy(cfg, *args, **kwargs):
+        out = real_table(cfg, *args, **kwargs)
+        calls["table"].append((cfg, out))
+        return out
+
+    monkeypatch.setattr(dt, "flatness_limits", flatness_spy)
+    monkeypatch.setattr(dt, "defect_tolerance_table", table_spy)
     freqs = np.array([FREQ_HZ])
     part = _write(_bowed(3e-4, 16), tmp_path / "b.stl")
     r = verify_cmd.verify_part(part, "m", 0.1, (FREQ_HZ, FREQ_HZ), 1.0, 0.0, 1, 8.0,
                                advice_limits="table")
+    verify_cmd._flatness_limits.cache_clear()
+    verify_cmd._table_row.cache_clear()
     adv = {a["key"]: a for a in r["advice"]}
-    fl = dt.flatness_limits(0.1, freqs, 1.0, 0.99, seed=0, rays_per_wavelength=8.0)
+    table = dt.DefectToleranceConfig(legs_m=(0.1,))  # the tolerance command's defaults
+
+    (args, kwargs, fl), = calls["flatness"]
+    assert args[0] == 0.1 and np.array_equal(args[1], freqs) and args[2] == 1.0
+    assert kwargs == {"confidence": table.confidence, "seed": table.seed,
+                      "rays_per_wavelength": 8.0}
     assert adv["flatness"]["limit"] == pytest.approx(fl["limit"] * 1e3, rel=1e-12)
-    cfg = dt.DefectToleranceConfig(legs_m=(0.1,), band_hz=(FREQ_HZ, FREQ_HZ), band_points=1,
-                                   defects=("seam",), combined=False, rays_per_wavelength=8.0)
-    seam = dt.defect_tolerance_table(cfg)["rows"][0]["limit"]
-    assert adv["seam"]["limit"] == pytest.approx(seam, rel=1e-12)
+    want_seam = dt.DefectToleranceConfig(legs_m=(0.1,), band_hz=(FREQ_HZ, FREQ_HZ),
+                                         band_points=1, defects=("seam",), combined=False,
+                                         rays_per_wavelength=8.0)
+    seam = [out for cfg, out in calls["table"] if cfg.defects == ("seam",)]
+    assert [cfg for cfg, _ in calls["table"] if cfg.defects == ("seam",)] == [want_seam]
+    assert adv["seam"]["limit"] == pytest.approx(seam[0]["rows"][0]["limit"], rel=1e-12)

@@ -245,9 +245,20 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
         rays_per_wavelength=rays_per_wavelength, method=method).validate()
     import contextlib
 
-    from reports.commands.tolerance_cmd import ProgressBars
+    from reports.commands.progress import Reporter, StageBar
+    from reports.commands.tolerance_cmd import estimate_seconds
 
-    bars = ProgressBars(enabled=not no_progress)
+    reporter = Reporter(quiet=no_progress)
+    n_legs, n_def = len(config.legs_m), len(config.defects)
+    stages = n_legs * (n_def + ("flatness" in config.defects)
+                       + (bool(config.combined) and n_def > 1)
+                       + (3 + 2 * ("flatness" not in config.defects) if config.classes else 0))
+    n = config.n_realizations()
+    reporter.estimate(f"tolerance: {n_legs} leg{'s' if n_legs != 1 else ''} × {n_def} defects "
+                      f"({stages} searches), {n} realizations × {config.band_points} "
+                      "frequencies per solve step", estimate_seconds(stages, n,
+                                                                     config.band_points))
+    bars = StageBar(reporter, stages, "tolerance")
     try:
         with (engine() if engine is not None else contextlib.nullcontext()):
             table = defect_tolerance_table(config, progress=bars.update)
@@ -257,7 +268,7 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
         text = {"csv": to_csv, "md": to_markdown, "json": to_json}[fmt](table)
         with atomic_path(Path(out)) as tmp:
             tmp.write_text(text, encoding="utf-8")
-        typer.echo(f"wrote {out}", err=True)
+        reporter.line(f"wrote {out}")
     if json_out:
         typer.echo(json.dumps(table))
     elif out is None:

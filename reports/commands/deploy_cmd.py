@@ -32,6 +32,7 @@ import typer
 
 from geometry.errors import InputError
 from reports.commands.engine_options import SchedulerOpt, WorkersOpt, check_engine_options
+from reports.commands.progress import QUIET_HELP
 
 KEYS = ("leg_m", "spacing_m", "tolerance_class", "reflectors_per_km", "detection_km_mean",
         "detection_km_p95", "false_alarms_per_1e6_km", "q_se_after_1km", "miss_fraction",
@@ -39,6 +40,12 @@ KEYS = ("leg_m", "spacing_m", "tolerance_class", "reflectors_per_km", "detection
         "usable_reflectors", "seed", "q_bias_after_1km", "q_sd_over_cars_after_1km",
         "angular_tolerance_deg", "linear_tolerance_mm", "road_patterns", "calibration_patterns",
         "false_alarm_target_met", "rays_per_wavelength")
+
+
+#: Cost model of ``deploy`` (reports.commands.progress): seconds per design at the defaults
+#: (its reflector patterns, the calibration and the fleet of cars; rough, not calibrated per
+#: option).
+DEPLOY_SECONDS_PER_DESIGN = 20.0
 
 
 def _floats(option: str, text: str, lo: float, hi: float, unit: str) -> list[float]:
@@ -103,7 +110,8 @@ def register(app: typer.Typer) -> None:
             "beams: the reflectors are flat plates), beams or rays; default: the config's "
             "[reflectors].method")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
-        no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
+        no_progress: Annotated[bool, typer.Option("--quiet", "--no-progress",
+                                                  help=QUIET_HELP)] = False,
         workers: WorkersOpt = None,
         scheduler: SchedulerOpt = None,
     ) -> None:
@@ -146,11 +154,20 @@ def register(app: typer.Typer) -> None:
             if out.suffix != ".csv":
                 raise InputError("--out", "a CSV file name ending in .csv", str(out))
             check_writable(out)
+        from reports.commands.progress import Reporter, StageBar
         from validation.driveby.deploy import design_table, shared_angular_notes
 
+        reporter = Reporter(quiet=no_progress)
+        n_designs = len(legs) * len(spacings) * len(classes)
+        reporter.estimate(f"deploy: {n_designs} designs × {cars} cars × {max_km:g} km",
+                          n_designs * DEPLOY_SECONDS_PER_DESIGN)
+        stages = StageBar(reporter, n_designs, "deploy", "design")
+
         def progress(msg: str) -> None:
-            if not no_progress:
-                typer.echo(f"[deploy] {msg}", err=True)
+            if msg.startswith("design leg"):
+                stages.update(msg.split(" done")[0], 0)
+            else:
+                stages.note(msg)
 
         with engine_for(workers, scheduler):
             rows = design_table(cfg, legs, spacings, classes, q_alarm=q_alarm,
@@ -158,6 +175,7 @@ def register(app: typer.Typer) -> None:
                                 q_degraded=q_degraded, n_cars=cars, max_km=max_km,
                                 n_patterns=patterns, calibration_patterns=calibration_patterns,
                                 progress=progress)
+        stages.close()
         notes = shared_angular_notes(rows)
         if out is not None:
             from reports.atomic import atomic_path

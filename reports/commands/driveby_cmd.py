@@ -31,9 +31,15 @@ import typer
 
 from geometry.errors import InputError
 from reports.commands.engine_options import SchedulerOpt, WorkersOpt, check_engine_options
+from reports.commands.progress import QUIET_HELP
 
-CONFIG_HELP = ("appendix-a, or a TOML file (validation/driveby/presets/appendix-a.toml has "
+CONFIG_HELP = ("appendix-a, or a TOML file (validation / driveby / presets / appendix-a.toml has "
                "every key)")
+
+
+#: Cost model of ``driveby`` (reports.commands.progress): seconds of a drive at the defaults
+#: (rough, not calibrated per option; its stage lines follow on stderr).
+DRIVEBY_SECONDS = 30.0
 
 
 def _finite_or_none(v):
@@ -113,7 +119,8 @@ def register(app: typer.Typer) -> None:
             "beams: the reflectors are flat plates), beams or rays; default: the config's "
             "[reflectors].method")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print the summary as JSON")] = False,
-        no_progress: Annotated[bool, typer.Option("--no-progress", help="quiet")] = False,
+        no_progress: Annotated[bool, typer.Option("--quiet", "--no-progress",
+                                                  help=QUIET_HELP)] = False,
         workers: WorkersOpt = None,
         scheduler: SchedulerOpt = None,
     ) -> None:
@@ -136,9 +143,14 @@ def register(app: typer.Typer) -> None:
 
         build_scene(cfg, load_radar(cfg.radar_preset_path))  # geometry errors before solving
 
+        from reports.commands.progress import Reporter
+
+        reporter = Reporter(quiet=no_progress)
+        reporter.estimate("driveby: reflector patterns, loss calibration, then the drive",
+                          DRIVEBY_SECONDS)
+
         def progress(msg: str) -> None:
-            if not no_progress:
-                typer.echo(f"[driveby] {msg}", err=True)
+            reporter.line(f"[driveby] {msg}")
 
         t0 = time.perf_counter()
         with engine_for(workers, scheduler):

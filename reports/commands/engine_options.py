@@ -28,7 +28,7 @@ WORKERS_HELP = ("run on a local Dask cluster of N worker processes (threads per 
                 "that N x threads = the CPUs this process may use; one worker per GPU with "
                 "dask-cuda); default: in this process")
 SCHEDULER_HELP = ("run on an existing Dask cluster: scheduler address tcp://HOST:PORT or a "
-                  "scheduler file *.json (docs/distributed.md)")
+                  "scheduler file *.json (see docs / distributed.md)")
 WorkersOpt = Annotated[int | None, typer.Option("--workers", help=WORKERS_HELP)]
 SchedulerOpt = Annotated[str | None, typer.Option("--scheduler", help=SCHEDULER_HELP)]
 

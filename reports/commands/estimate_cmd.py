@@ -216,7 +216,8 @@ def register(app: typer.Typer) -> None:
                                                "or a cornercal driveby drive.nc")
         ],
         method: Annotated[
-            str | None, typer.Option("--method", help="|".join(METHODS) + " (CSV: required)")
+            str | None, typer.Option("--method", help="estimator, one of " + ", ".join(METHODS)
+                                              + " (CSV: required)")
         ] = None,
         model: Annotated[
             str, typer.Option("--model", help="drive.nc only: extended | thesis")

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import typer
@@ -25,9 +24,16 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
+from reports.commands.progress import QUIET_HELP
 from validation.montecarlo import DEFAULT_CHUNK
 
 MIN_CHUNK, MAX_CHUNK = 16, 4096
+
+#: Cost model of a campaign (reports.commands.progress): seconds per realization by engine
+#: (beams: every loss factor of a flat-plate realization at its direction; rays: plate
+#: defects, about 0.06 M rays each), 2 cores.
+MC_SECONDS_PER_REALIZATION = {"beams": 2e-3, "rays": 5e-2}
+
 
 def _summary_lines(fits: dict) -> list[str]:
     lines = [f"{'factor':<11} {'n':>6} {'mean':>8} {'mean dB':>8} {'beta α':>9} {'beta β':>7}"
@@ -90,7 +96,7 @@ def montecarlo(
         "auto (beams unless plate defects make the plates curved). The store's 'method' and "
         "the JSON say which ran."),
     json_out: bool = typer.Option(False, "--json", help="print the fits as JSON"),
-    no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
+    no_progress: bool = typer.Option(False, "--quiet", "--no-progress", help=QUIET_HELP),
     workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
     scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     chunk_size: int = typer.Option(
@@ -135,19 +141,22 @@ def montecarlo(
     ).validate()
     store.check(Path(out), config)  # another campaign's store: refused before any cluster
 
+    from reports.commands.progress import Reporter
+
+    reporter = Reporter(quiet=no_progress)
+    engine_name = config.engine()
+    per_real = MC_SECONDS_PER_REALIZATION.get(engine_name, MC_SECONDS_PER_REALIZATION["rays"])
+    reporter.estimate(f"montecarlo: {config.realizations} realizations × 1 direction "
+                      f"({engine_name}; realizations already in {out} are skipped)",
+                      config.realizations * per_real)
     bar = None
     state = {"done": 0}
 
     def progress(k: int) -> None:
         nonlocal bar
         state["done"] += k
-        if no_progress:
-            return
-        if bar is None:
-            from tqdm import tqdm
-
-            bar = tqdm(total=config.realizations, initial=k, unit="real", file=sys.stderr,
-                       desc="montecarlo", dynamic_ncols=True)
+        if bar is None:  # the first call: the realizations already in the store
+            bar = reporter.bar(config.realizations, "montecarlo", "real", initial=k)
         else:
             bar.update(k)
 

@@ -25,25 +25,37 @@ def _theta_text(values_deg) -> str:
 
 
 def check_options(options: dict) -> None:
-    """Every check the in-process command makes before meshing, and the target's own."""
+    """Every check the in-process command makes before solving: the options, the target's own,
+    and its electrical size (at least 2 wavelengths at the lowest frequency)."""
     from rcs_solver.api import (
         validate_angles,
         validate_frequencies,
         validate_method,
         validate_settings,
     )
-    from reports.commands.rcs_cmd import parse_orders, parse_values
+    from rcs_solver.scene import bounding_sphere
+    from reports.commands.rcs_cmd import (
+        _solver_mesh,
+        check_electrical_size,
+        parse_orders,
+        parse_values,
+    )
     from reports.commands.target_options import target_from_options
 
-    validate_frequencies(parse_values("--freq", options["freq"]))
+    freq_hz = validate_frequencies(parse_values("--freq", options["freq"]))
     validate_angles(np.radians(parse_values("--theta-deg", options["theta_deg"])),
                     np.radians(parse_values("--phi-deg", options["phi_deg"])))
     validate_settings(options["rays_per_wavelength"], options["bounces"],
                       parse_orders(options["orders"]))
     validate_method(options.get("method", "auto"))
-    target_from_options(*(options[k] for k in ("target", "leg", "legs", "skew_deg",
-                                                "thickness", "pose_deg", "size", "fold_deg",
-                                                "radius", "mesh", "unit")))
+    choice = target_from_options(*(options[k] for k in ("target", "leg", "legs", "skew_deg",
+                                                         "thickness", "pose_deg", "size",
+                                                         "fold_deg", "radius", "mesh", "unit")),
+                                 defects=options.get("defects"))
+    # the in-process command's refusal of a target under 2 λ (a unit slip, --freq 77), here
+    # before any task is sent rather than from every worker
+    vertices = np.asarray(_solver_mesh(choice).vertices, dtype=float)
+    check_electrical_size(bounding_sphere(vertices)[1], freq_hz, options["freq"])
 
 
 def pattern_block(options: dict, theta_deg: str, ctx: dict | None = None):

@@ -47,7 +47,7 @@ import typer
 from geometry.errors import InputError
 
 #: The batch's own option (not allowed inside a request) and the output flag (always on).
-NOT_IN_REQUEST = ("batch", "echo")
+NOT_IN_REQUEST = ("batch", "echo", "quiet")
 IGNORED_KEYS = ("json",)
 
 
@@ -167,7 +167,7 @@ def _resolve_mesh(request, folder: Path):
 
 
 def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], list],
-              ctx=None, echo: bool = False) -> int:
+              ctx=None, echo: bool = False, quiet: bool = False) -> int:
     """Answer every request of ``path`` (``-`` = stdin); returns the exit code (0, 2 or 3).
 
     ``command``: the ``rcs`` function (its options define the keys); ``solve_line``: converted
@@ -185,7 +185,7 @@ def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], list],
     base = _default_argv(ctx, click_cmd)
     worst = 0
     n_req = n_err = 0
-    progress = sys.stderr.isatty()  # a running count on a terminal; the summary always
+    progress = sys.stderr.isatty() and not quiet  # a running count on a terminal
     t0 = time.perf_counter()
     for number, line in enumerate(_lines(path), start=1):
         text = line.strip()
@@ -233,6 +233,7 @@ def run_batch(path: Path, command: Callable, solve_line: Callable[[dict], list],
             sys.stderr.flush()
     if progress:
         sys.stderr.write("\r")
-    typer.echo(f"batch: {n_req} requests, {n_err} errors, {time.perf_counter() - t0:.2f} s",
-               err=True)
+    if not quiet:  # the summary, unless --quiet
+        typer.echo(f"batch: {n_req} requests, {n_err} errors, "
+                   f"{time.perf_counter() - t0:.2f} s", err=True)
     return worst

@@ -31,6 +31,7 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
+from reports.commands.progress import QuietOpt, Reporter
 from reports.commands.quantities import ANGLE, FREQUENCY, value_list
 from reports.commands.target_options import (
     BowOpt,
@@ -77,12 +78,15 @@ MethodOpt = Annotated[str, typer.Option(
                      "polygon beams: flat-plate targets of at most 64 convex plate parts, no "
                      "bow, flatness or roughness) or auto (beams where they apply, else "
                      "rays). The JSON records and the dataset's 'method' say which ran.")]
-BouncesOpt = Annotated[int, typer.Option("--bounces", help="Most reflections followed per ray.")]
+BouncesOpt = Annotated[int, typer.Option(
+    "--bounces", help="Most reflections followed per ray or beam (1 to 50).")]
 OrdersOpt = Annotated[str | None, typer.Option(
-    "--orders", help="Keep only these bounce orders, e.g. 3 or 2,3 (4 = four or more).")]
+    "--orders", help="Keep only these bounce orders, e.g. 3 or 2,3 (4 = four or more; "
+                     "default: all).")]
 VariantOpt = Annotated[str | None, typer.Option(
-    "--variant", help="Mitsuba variant of the rays (default: $CORNERCAL_VARIANT, else CUDA if "
-                      "a GPU works, else LLVM); the beams need none.")]
+    "--variant", help="Mitsuba variant of the rays: llvm_ad_rgb (CPU) or cuda_ad_rgb (GPU); "
+                      "default: $CORNERCAL_VARIANT, else cuda_ad_rgb if a GPU works, else "
+                      "llvm_ad_rgb; the beams need none.")]
 
 
 #: The unit of each value-list option's bare numbers (reports.commands.quantities).
@@ -254,12 +258,86 @@ def _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_d
     return _scene_cache().get(key, chosen_variant, lambda: build(choice))
 
 
+def _join(parts: list, axis: int):
+    """The :class:`rcs_solver.api.Solution` of chunks solved along θ (``axis`` 0) or φ (1):
+    arrays joined in order, counters summed, every other attribute the first chunk's."""
+    import numpy as np
+
+    from rcs_solver.api import Solution
+
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    attrs = dict(first.attrs)
+    for key in ("solve_seconds", "rays_total", "hits_total", "beam_pieces_total"):
+        if key in attrs:
+            attrs[key] = type(attrs[key])(sum(p.attrs[key] for p in parts))
+    theta = np.concatenate([p.theta_rad for p in parts]) if axis == 0 else first.theta_rad
+    phi = np.concatenate([p.phi_rad for p in parts]) if axis == 1 else first.phi_rad
+    return Solution(first.freq_hz, theta, phi,
+                    np.concatenate([p.s_order for p in parts], axis=2 + axis), first.orders,
+                    np.concatenate([p.n_rays for p in parts], axis=axis), attrs)
+
+
+def _chunked(solve_chunk, theta_rad, phi_rad, seconds: float, what: str, reporter, name: str,
+             dirs_per_chunk: int):
+    """``solve_chunk(theta, phi)`` on the whole grid, or, when the estimate ``seconds``
+    reaches :data:`reports.commands.progress.SHOW_FROM_S`, on chunks of whole θ rows (or φ
+    columns, whichever axis is longer) of about ``dirs_per_chunk`` directions, one bar step
+    each. Every direction is solved on its own, so the chunks join into the same result (to
+    float64 round-off of the ray batches, 1e-14); the chunking depends on the request alone,
+    never on ``--quiet``. ``reporter`` prints the estimate line ``what: about N s`` and the bar
+    when the estimate reaches :func:`reports.commands.progress.show_from_s`."""
+    from reports.commands.progress import SHOW_FROM_S, Reporter, show_from_s
+
+    if reporter is None or seconds < show_from_s():
+        reporter = Reporter(quiet=True)
+    if seconds < SHOW_FROM_S and reporter.quiet:
+        return solve_chunk(theta_rad, phi_rad)
+    reporter.estimate(what, seconds)
+    axis = 0 if len(theta_rad) >= len(phi_rad) else 1
+    along = theta_rad if axis == 0 else phi_rad
+    across = len(phi_rad) if axis == 0 else len(theta_rad)
+    step = max(1, int(dirs_per_chunk) // max(across, 1))
+    parts = []
+    with reporter.bar(len(theta_rad) * len(phi_rad), name, "dir") as bar:
+        for a in range(0, len(along), step):
+            block = along[a:a + step]
+            parts.append(solve_chunk(block, phi_rad) if axis == 0 else
+                         solve_chunk(theta_rad, block))
+            bar.update(len(block) * across)
+    return _join(parts, axis)
+
+
+def _rays_estimate(scene, freq_hz, theta_rad, phi_rad, rays_per_wavelength, cuda: bool):
+    """(seconds, rays in all, rays per direction) of a rays solve: the ray tubes of up to 64
+    directions sampled evenly over the grid, planned exactly, times the cost model's rate."""
+    import numpy as np
+
+    from rcs_solver.api import C0_M_PER_S
+    from rcs_solver.grid import plan_directions
+    from reports.commands.progress import rays_seconds
+
+    n_dir = len(theta_rad) * len(phi_rad)
+    pick = np.unique(np.linspace(0, n_dir - 1, min(n_dir, 64)).round().astype(np.int64))
+    th = np.asarray(theta_rad, float)[pick // len(phi_rad)]
+    ph = np.asarray(phi_rad, float)[pick % len(phi_rad)]
+    spacing = C0_M_PER_S / float(np.max(freq_hz)) / float(rays_per_wavelength)
+    per_dir = float(plan_directions(th, ph, scene.projection_points_m, spacing).total_rays) \
+        / len(pick)
+    total = per_dir * n_dir
+    return rays_seconds(total, cuda), total, per_dir
+
+
 def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
               unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-              defects=None, method="auto"):
+              defects=None, method="auto", reporter=None, name="rcs"):
     """Parse and check every option (before any meshing), then solve with the engine
     ``method`` picks (:func:`rcs_solver.api.resolve_method`'s rule; beams need neither Mitsuba
-    nor a scene): a :class:`rcs_solver.api.Solution` (numpy, no xarray)."""
+    nor a scene): a :class:`rcs_solver.api.Solution` (numpy, no xarray).
+
+    ``reporter`` (:class:`reports.commands.progress.Reporter`; None: silent): the estimate
+    line and a bar per chunk of directions when the solve is long (:func:`_chunked`)."""
     import numpy as np
 
     from rcs_solver import variant as variant_mod
@@ -287,26 +365,49 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
         check_electrical_size(radius_m, freq_hz, freq)
         if defects is not None:
             attrs = {**attrs, "defects": json.dumps(defects.as_dict())}
-        return solve_beams(solver_mesh, freq_hz, theta_rad, phi_rad, max_bounces=bounces,
-                           orders=order_list, target_attrs=attrs, parts=parts)
+        from rcs_solver.api import check_request_memory
+        from reports.commands.progress import beams_seconds
+
+        n_dir = len(theta_rad) * len(phi_rad)
+        check_request_memory(len(theta_rad), len(phi_rad), len(freq_hz), 1)  # before chunking
+        seconds = beams_seconds(n_dir, bounces)
+        what = (f"{name}: {n_dir} directions × {bounces} bounce orders"
+                + (f" × {len(freq_hz)} frequencies" if len(freq_hz) > 1 else "") + " (beams)")
+        per_chunk = max(256, int(n_dir / max(seconds, 1e-9)))  # about 1 s of work a chunk
+        return _chunked(lambda th, ph: solve_beams(
+            solver_mesh, freq_hz, th, ph, max_bounces=bounces, orders=order_list,
+            target_attrs=attrs, parts=parts), theta_rad, phi_rad, seconds, what, reporter,
+            name, per_chunk)
     chosen = variant_mod.select_variant(variant)
     scene, attrs = _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                  fold_deg, radius, mesh, unit, chosen, defects=defects)
     check_electrical_size(scene.radius_m, freq_hz, freq)
     if defects is not None:
         attrs = {**attrs, "defects": json.dumps(defects.as_dict())}
-    return solve_arrays(scene, freq_hz, theta_rad, phi_rad,
-                        rays_per_wavelength=rays_per_wavelength, max_bounces=bounces,
-                        orders=order_list, variant=chosen, target_attrs=attrs)
+    from rcs_solver.api import check_request_memory
+    from reports.commands.progress import RAYS_PER_S_PER_CORE, count
+
+    check_request_memory(len(theta_rad), len(phi_rad), len(freq_hz), 1)  # before chunking
+    seconds, total, per_dir = _rays_estimate(scene, freq_hz, theta_rad, phi_rad,
+                                             rays_per_wavelength, variant_mod.is_cuda(chosen))
+    n_dir = len(theta_rad) * len(phi_rad)
+    what = (f"{name}: {n_dir} directions × {count(total)} rays"
+            + (f" × {len(freq_hz)} frequencies" if len(freq_hz) > 1 else "") + " (rays)")
+    per_chunk = max(1, int(max(4 * RAYS_PER_S_PER_CORE, 1 << 22) / max(per_dir, 1.0)))
+    return _chunked(lambda th, ph: solve_arrays(
+        scene, freq_hz, th, ph, rays_per_wavelength=rays_per_wavelength, max_bounces=bounces,
+        orders=order_list, variant=chosen, target_attrs=attrs), theta_rad, phi_rad, seconds,
+        what, reporter, name, per_chunk)
 
 
 def _solve(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh, unit,
            freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-           defects=None, method="auto"):
+           defects=None, method="auto", reporter=None, name="pattern"):
     """:func:`_solution` as the xarray Dataset of :func:`rcs_solver.api.solve`."""
     return _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                      mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
-                     variant, defects=defects, method=method).dataset()
+                     variant, defects=defects, method=method, reporter=reporter,
+                     name=name).dataset()
 
 
 def resolved_method(options: dict) -> str:
@@ -359,13 +460,14 @@ def rcs(
                         "keys are these options without the dashes ('-' written '_'), e.g. "
                         '{"leg": 0.1, "theta_deg": "50:60:1"}; blank and # lines are '
                         "skipped; a relative mesh path is read from the file's folder; prints "
-                        'one line per request: {"line": N, "records": [the --json output]} or '
+                        'one line per request: the --json records, each with "line": N, or '
                         '{"line": N, "error": ...}; options given here are '
                         "every request's defaults. Exit 0 if all succeed, 2 if one was "
                         "refused, 3 if one failed inside.")] = None,
     echo: Annotated[bool, typer.Option(
         "--echo", help="With --batch: repeat each request in its answer (key \"request\").")
     ] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Monostatic RCS (PO-SBR) of a target: σ per channel VV, HH, VH, HV in dBsm and m²."""
     if echo and batch is None:
@@ -373,7 +475,7 @@ def rcs(
     if batch is not None:
         from reports.commands.rcs_batch import run_batch
 
-        code = run_batch(batch, rcs, _batch_solve, ctx, echo=echo)
+        code = run_batch(batch, rcs, _batch_solve, ctx, echo=echo, quiet=quiet)
         if code:
             raise typer.Exit(code)
         return
@@ -381,7 +483,7 @@ def rcs(
                     mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                     variant, defects=defects_from_options(bow_mm, flatness_mm, roughness_um,
                                                           corr_mm, seam_gap_mm, seed),
-                    method=method)
+                    method=method, reporter=Reporter(quiet), name="rcs")
     recs = sol.records()
     if as_json:
         typer.echo(json.dumps(recs))
@@ -442,6 +544,7 @@ def pattern(
     corr_mm: CorrOpt = None,
     seam_gap_mm: SeamOpt = None,
     seed: DefectSeedOpt = 0,
+    quiet: QuietOpt = False,
 ) -> None:
     """RCS pattern over θ × φ (and frequency) written as an xarray Dataset in netCDF."""
     from rcs_solver.dataset import write_netcdf
@@ -460,8 +563,9 @@ def pattern(
                                    seed)
     if defects is not None:  # plate defects (issue 13); absent otherwise
         options["defects"] = defects
+    reporter = Reporter(quiet)
     if workers is None and scheduler is None:
-        ds = _solve(**options)
+        ds = _solve(**options, reporter=reporter, name="pattern")
     else:  # on Dask: blocks of θ rows (reports.commands.pattern_chunks)
         from reports.commands.pattern_chunks import check_options, solve_pattern
 
@@ -471,8 +575,8 @@ def pattern(
             ds = solve_pattern(eng, options)
     with atomic_path(out) as tmp:
         write_netcdf(ds, tmp)
-    typer.echo(f"wrote {out} ({ds.sizes['freq']} freq x {ds.sizes['theta']} theta x "
-               f"{ds.sizes['phi']} phi, {ds.attrs['solve_seconds']:.2f} s)", err=True)
+    reporter.line(f"wrote {out} ({ds.sizes['freq']} freq x {ds.sizes['theta']} theta x "
+                  f"{ds.sizes['phi']} phi, {ds.attrs['solve_seconds']:.2f} s)")
 
 
 def bench(

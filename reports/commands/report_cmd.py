@@ -26,6 +26,11 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
+from reports.commands.progress import QuietOpt
+
+#: Cost model of ``report`` (reports.commands.progress): seconds of a whole profile on 2
+#: cores (README: quick under 5 min, full about 25 min); a --suite selection: a fifth.
+REPORT_SECONDS = {"quick": 240.0, "full": 1500.0}
 
 
 def register(app: typer.Typer) -> None:
@@ -46,6 +51,7 @@ def register(app: typer.Typer) -> None:
             "--json", help="print a JSON summary on stdout")] = False,
         workers: WorkersOpt = None,
         scheduler: SchedulerOpt = None,
+        quiet: QuietOpt = False,
     ) -> None:
         """Regenerate the validation report (HTML, checks.json, tables, figures, data)."""
         from reports.report.build import Progress, available, build_report, check_out_dir, select
@@ -63,8 +69,18 @@ def register(app: typer.Typer) -> None:
         if workers is not None or scheduler is not None:
             select(profile, only)  # bad input before any cluster starts
             check_out_dir(out)
+        from reports.commands.progress import Reporter
+
+        reporter = Reporter(quiet)
+        if profile in REPORT_SECONDS and not reporter.quiet:
+            select(profile, only)  # bad input first: an error is then the only line
+            check_out_dir(out)
+            reporter.estimate(f"report --profile {profile}"
+                              + (f" ({len(only)} of its suites and sections)" if only else ""),
+                              REPORT_SECONDS[profile] * (0.2 if only else 1.0))
         with engine_for(workers, scheduler):  # the suites' campaigns run on it
-            summary = build_report(profile, out, only=only, progress=Progress(enabled=True))
+            summary = build_report(profile, out, only=only,
+                                   progress=Progress(enabled=not reporter.quiet))
         if json_out:
             typer.echo(json.dumps(summary, indent=2))
         else:

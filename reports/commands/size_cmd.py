@@ -26,9 +26,18 @@ def _number(option: str, text: str | None) -> float | None:
 def register(app: typer.Typer) -> None:
     """Add the ``size`` command to ``app``."""
 
-    @app.command("size")
+    from validation.radar.config import HIGHWAY_KEYS, RADAR_KEYS
+
+    toml_help = (RADAR_HELP + ". A TOML file holds the tables [radar] with the keys "
+                 + ", ".join(RADAR_KEYS) + " and [highway] with the keys "
+                 + ", ".join(HIGHWAY_KEYS) + " (every key required, each names its unit), "
+                 "optionally [meta] (name, source) and [datasheet].")
+
+    @app.command("size", help="Minimum required RCS (eq. 2.13) and leg length (eq. 2.11) of a "
+                              "triangular trihedral (three right-isosceles plates, leg l along "
+                              "each axis) for one radar on the highway of appendix A.")
     def size(
-        radar: str = typer.Option(..., "--radar", help=RADAR_HELP),
+        radar: str = typer.Option(..., "--radar", help=toml_help),
         snr_db: str | None = typer.Option(
             None, "--snr-db", help="required SNR in dB (default: the preset's snr_req_db)"
         ),

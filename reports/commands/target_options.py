@@ -25,32 +25,42 @@ if TYPE_CHECKING:  # imported where used: `cornercal --help` loads neither numpy
 TARGETS = ("trihedral", "square-trihedral", "dihedral", "plate", "sphere")
 
 TargetOpt = Annotated[str, typer.Option(
-    "--target", help="trihedral | square-trihedral | dihedral | plate | sphere.")]
+    "--target", help="Target kind: trihedral (triangular plates), square-trihedral, "
+                     "dihedral, plate or sphere.")]
 LegOpt = Annotated[str, typer.Option(
     "--leg", help="Nominal leg length l (all three): bare in m, or with a unit (100mm).")]
 LegsOpt = Annotated[str | None, typer.Option(
-    "--legs", help="Three leg lengths lx,ly,lz, bare in m or with units (overrides --leg).")]
+    "--legs", help="Three leg lengths lx, ly, lz (comma list), bare in m or with units "
+                   "(overrides --leg).")]
 SkewOpt = Annotated[str | None, typer.Option(
-    "--skew-deg", help="Dihedral errors δ_xy_yz,δ_yz_zx,δ_zx_xy, bare in degrees or with units "
-                       "(deg, rad, mrad, arcmin); + = obtuse.")]
+    "--skew-deg", help="Dihedral errors δ_xy_yz, δ_yz_zx, δ_zx_xy (three, comma list), bare "
+                       "in degrees or with units (deg, rad, mrad, arcmin); default 0,0,0; + "
+                       "opens the angle (obtuse), - closes it.")]
 ThicknessOpt = Annotated[str, typer.Option(
     "--thickness", help="Plate thickness, bare in m or with a unit (2mm); 0 = zero-thickness "
-                        "surfaces.")]
+                        "surfaces. > 0: each plate becomes a solid slab behind its lit face "
+                        "(material added on the back, away from the radar; the reflecting "
+                        "faces and legs keep their size).")]
 PoseOpt = Annotated[str | None, typer.Option(
-    "--pose-deg", help="Installation pose dtheta,dphi,roll, bare in degrees or with units.")]
+    "--pose-deg", help="Installation pose Δθ,Δφ,roll, bare in degrees or with units (default "
+                       "0,0,0): the boresight is tilted by Δθ in elevation first (+ increases "
+                       "θ, about φ̂), then turned by Δφ in azimuth about +z (+ increases φ), "
+                       "then the target is rolled by roll about its new boresight; the "
+                       "boresight ends at (θ₀ + Δθ, φ₀ + Δφ).")]
 SizeOpt = Annotated[str | None, typer.Option(
-    "--size", help="Plate or dihedral size A,B, bare in m or with units (dihedral: plate "
-                   "width, fold length).")]
+    "--size", help="Plate or dihedral size A, B (comma list), bare in m or with units "
+                   "(dihedral: plate width, fold length; default: --leg, --leg).")]
 FoldOpt = Annotated[str | None, typer.Option(
     "--fold-deg", help="Dihedral fold angle, bare in degrees or with a unit (default 90).")]
 RadiusOpt = Annotated[str | None, typer.Option(
     "--radius", help="Sphere radius, bare in m or with a unit (default 0.05 m).")]
 MeshOpt = Annotated[Path | None, typer.Option(
-    "--mesh", help="A user's model (STL/OBJ/PLY/STEP) instead of a generated --target.")]
+    "--mesh", help="A user's model (STL, OBJ, PLY or STEP) instead of a generated "
+                   "--target; STL/PLY/OBJ need --unit.")]
 UnitOpt = Annotated[str | None, typer.Option(
-    "--unit", help="Length unit of --mesh numbers: m, cm, mm, um, in, ft; required for "
-                   "STL/PLY/OBJ; for a STEP only if it declares no unit (a conflicting one is "
-                   "refused).")]
+    "--unit", help="Length unit of --mesh numbers: m, cm, mm, um, in or ft. Required for "
+                   "STL, PLY and OBJ (they carry no unit); for a STEP used only if it declares "
+                   "no unit (else its own unit; a conflicting --unit is refused).")]
 # Plate defects (issue 13, geometry.defects): trihedrals only, zero thickness.
 BowOpt = Annotated[str | None, typer.Option(
     "--bow-mm", help="Plate bow: sagitta H at the centroid, bare in mm or with units, one "
@@ -70,7 +80,8 @@ SeamOpt = Annotated[str | None, typer.Option(
     "--seam-gap-mm", help="Seam gap G, bare in mm or with a unit: each plate stops G short of "
                           "the fold lines.")]
 DefectSeedOpt = Annotated[int, typer.Option(
-    "--seed", help="Seed of the random flatness and roughness shapes (recorded).")]
+    "--seed", help="Seed of the random flatness and roughness shapes (recorded; whole "
+                   "number).")]
 
 
 def length_m(parameter: str, value, bare: str = "m") -> float:

@@ -18,7 +18,6 @@ import io
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import typer
@@ -31,6 +30,7 @@ from reports.commands.engine_options import (
     check_engine_options,
     engine_for,
 )
+from reports.commands.progress import QUIET_HELP
 
 #: The columns of the CSV / markdown / terminal table: (record key, header, format).
 COLUMNS = (
@@ -186,10 +186,12 @@ def _print_table(records: list[dict]) -> None:
 
 
 def tolerance(
-    leg: str = typer.Option(..., "--leg", help="leg lengths in m, comma list (0.1,0.2,0.3)"),
-    band: str = typer.Option("76-77", "--band", help="radar band LO-HI in GHz"),
+    leg: str = typer.Option(..., "--leg", help="leg lengths in m, comma list (e.g. 0.1,0.2)"),
+    band: str = typer.Option("76-77", "--band", help="radar band LO-HI in GHz, e.g. 76-77 "
+                             "(GHz here, Hz in rcs --freq)"),
     loss_budget_db: float = typer.Option(1.0, "--loss-budget-db",
-                                         help="largest allowed RCS loss in dB (> 0)"),
+                                         help="largest allowed RCS loss in dB (> 0; 1 = "
+                                              "1 dB below the ideal)"),
     confidence: float = typer.Option(0.99, "--confidence",
                                      help="probability of staying within budget, in (0, 1)"),
     realizations: int = typer.Option(
@@ -197,20 +199,21 @@ def tolerance(
         help="realizations per spread (common random numbers); default 1000 with --families, "
              "and with --defects the least that proves the confidence (299 at 0.99; a smaller "
              "number is raised to it)"),
-    seed: int = typer.Option(0, "--seed", help="random seed (recorded)"),
-    rays_per_wavelength: float = typer.Option(10.0, "--rays-per-wavelength",
-                                              help="solver ray density"),
+    seed: int = typer.Option(0, "--seed", help="random seed of the draws (recorded)"),
+    rays_per_wavelength: float = typer.Option(
+        10.0, "--rays-per-wavelength", help="solver ray density, ray tubes per wavelength at "
+        "the highest frequency (rays only)"),
     band_points: int = typer.Option(3, "--band-points",
                                     help="frequencies across the band, edges included"),
     families: str = typer.Option(
         None, "--families",
-        help="the legacy table of spreads σ (comma list of dihedral,dihedral_common,leg,"
-             "orientation; --json then prints one record per leg)"),
+        help="the legacy table of spreads σ: a comma list of these families: dihedral, "
+             "dihedral_common, leg, orientation (--json then prints one record per leg)"),
     defects: str = typer.Option(
         None, "--defects",
-        help="the drawing-units table (default when --families is not given): comma list of "
-             "dihedral,leg,orientation,flatness,roughness,seam (default all); limits in arcmin "
-             "and degrees, mm, µm (Rq and Ra)"),
+        help="the drawing-units table (default when --families is not given): a comma list "
+             "of these defects: dihedral, leg, orientation, flatness, roughness, seam (default "
+             "all); limits in arcmin and degrees, mm, µm (Rq and Ra)"),
     corr_mm: float = typer.Option(5.0, "--corr-mm",
                                   help="correlation length LC of the roughness (mm)"),
     classes: bool = typer.Option(
@@ -229,7 +232,7 @@ def tolerance(
     json_out: bool = typer.Option(False, "--json", help="print a list of records (JSON)"),
     out: str = typer.Option(None, "--out", help="write the table to a .csv or .md file (an "
                             "existing file is replaced only if cornercal wrote it)"),
-    no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
+    no_progress: bool = typer.Option(False, "--quiet", "--no-progress", help=QUIET_HELP),
     method: str = typer.Option(
         "auto", "--method", help="engine of the flat-plate rows (orientation, legs, dihedral): "
         "rays, beams (exact polygon beams) or auto (= beams); bowed, rough or gapped plates "
@@ -268,7 +271,15 @@ def tolerance(
         leg_mode=leg_mode, conservative=conservative, verify=verify,
         rays_per_wavelength=rays_per_wavelength, method=method).validate()
 
-    bars = ProgressBars(enabled=not no_progress)
+    from reports.commands.progress import Reporter, StageBar
+
+    reporter = Reporter(quiet=no_progress)
+    stages = len(config.legs_m) * len(config.families)
+    reporter.estimate(f"tolerance: {len(config.legs_m)} legs × {len(config.families)} "
+                      f"families ({stages} searches), {config.realizations} realizations × "
+                      f"{config.band_points} frequencies per solve step",
+                      estimate_seconds(stages, config.realizations, config.band_points))
+    bars = StageBar(reporter, stages, "tolerance")
     try:
         with engine_for(workers, scheduler):
             records = tolerance_table(config, progress=bars.update)
@@ -283,31 +294,23 @@ def tolerance(
     elif out is None:
         _print_table(records)
     else:
-        typer.echo(f"{out}: {len(records)} legs, {sum(r['seconds'] for r in records):.0f} s",
-                   err=True)
+        reporter.line(f"{out}: {len(records)} legs, "
+                      f"{sum(r['seconds'] for r in records):.0f} s")
 
 
-class ProgressBars:
-    """One tqdm bar per search label on stderr (the previous one closes when a new one opens)."""
+#: Cost model of a tolerance search (:mod:`reports.commands.progress`): solves of one search,
+#: in units of the realizations (the bracket and bisection evaluate the undecided ones again
+#: and again; 2 measured for dihedral and orientation at 299 realizations), and seconds per
+#: solve and frequency (beams, one direction; rows solved by rays, flatness and roughness,
+#: take longer than this model says).
+SOLVES_PER_REALIZATION = 2.0
+SECONDS_PER_SOLVE_FREQUENCY = 6e-4
 
-    def __init__(self, enabled: bool = True):
-        self.enabled = enabled
-        self.bars: dict = {}
 
-    def update(self, label: str, k: int) -> None:
-        if not self.enabled:
-            return
-        from tqdm import tqdm
-
-        if label not in self.bars:
-            self.close()
-            self.bars[label] = tqdm(desc=label, unit="solve", file=sys.stderr,
-                                    dynamic_ncols=True)
-        self.bars[label].update(k)
-
-    def close(self) -> None:
-        for b in self.bars.values():
-            b.close()
+def estimate_seconds(searches: int, realizations: int, band_points: int) -> float:
+    """The cost model's seconds of ``searches`` searches (about; they are adaptive)."""
+    return (searches * realizations * SOLVES_PER_REALIZATION * max(band_points, 1)
+            * SECONDS_PER_SOLVE_FREQUENCY)
 
 
 def register(app: typer.Typer) -> None:

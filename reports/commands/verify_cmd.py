@@ -62,6 +62,7 @@ from typing import Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.progress import QuietOpt
 
 RINGS = (0.5, 1.0)
 AZIMUTHS = 8
@@ -99,13 +100,19 @@ def _directions(frame, offsets):
 
 
 def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays"):
-    """σ_VV (n_dir, n_freq), m², one direction at a time over all frequencies, by the engine
-    ``method`` ("rays" or "beams", already resolved)."""
+    """σ_VV (n_dir, n_freq), m², at the direction pairs ``(theta[i], phi[i])`` over all
+    frequencies, by the engine ``method`` ("rays" or "beams", already resolved): beams trace
+    every pair in one call, rays one direction at a time (their grid is θ × φ)."""
     import numpy as np
 
     from rcs_solver.api import solve_method
+    from rcs_solver.beams_batch import solve_beams_pairs
     from rcs_solver.dataset import total_amplitude
 
+    if method == "beams":
+        _, s, _ = solve_beams_pairs(np.asarray(mesh.vertices), np.asarray(mesh.faces), freqs,
+                                    theta, phi)
+        return np.abs(s[:, :, 0, 0]) ** 2
     out = np.empty((len(theta), len(freqs)))
     for i, (t, p) in enumerate(zip(theta, phi, strict=True)):
         sol = solve_method(mesh, freqs, [t], [p], method=method, rays_per_wavelength=rpw)
@@ -136,9 +143,16 @@ TABLE_CONFIDENCE = 0.99
 TABLE_SEED = 0
 
 
+#: ``--quiet`` of the running command: no ``_computing`` lines.
+_QUIET = {"on": False}
+
+
 def _computing(what: str) -> None:
     """One line on stderr before a limit is searched (minutes; then cached on disk)."""
     import sys
+
+    if _QUIET["on"]:
+        return
 
     from reports.commands.limit_cache import cache_dir
 
@@ -503,18 +517,22 @@ measured boresight; worst loss {record['worst_loss_db']:.2f} dB. {html.escape(
 
 def verify(
     mesh: Annotated[Path, typer.Option("--mesh", help="The part: STEP, STL, PLY or OBJ.")],
-    leg: Annotated[float, typer.Option("--leg", help="Nominal leg length in m.")],
+    leg: Annotated[float, typer.Option("--leg", help="Nominal leg length in m (of the "
+                                                          "perfect reflector of its kind).")],
     unit: Annotated[str | None, typer.Option(
-        "--unit", help="Length unit of STL/PLY/OBJ numbers (STEP carries its own).")] = None,
+        "--unit", help="Length unit of the mesh numbers: m, cm, mm, um, in or ft; required "
+                       "for STL, PLY and OBJ (a STEP carries its own).")] = None,
     target: Annotated[str | None, typer.Option(
         "--target", help="trihedral | square-trihedral: the part's kind, whose perfect "
                          "reflector the loss is referenced to (default: read from the plates' "
                          "shapes; refused when it contradicts them).")] = None,
-    band: Annotated[str, typer.Option("--band", help="Radar band LO-HI in GHz.")] = "76-77",
+    band: Annotated[str, typer.Option("--band", help="Radar band LO-HI in GHz, e.g. "
+                                                          "76-77.")] = "76-77",
     loss_budget_db: Annotated[float, typer.Option(
         "--loss-budget-db", help="Largest allowed RCS loss in dB (> 0): the verdict.")] = 1.0,
     window_deg: Annotated[float, typer.Option(
-        "--window-deg", help="Incidence window around boresight, degrees (0 = boresight).")] = 5.0,
+        "--window-deg", help="Incidence window: a cone of this half-angle in degrees about the "
+                             "boresight (0 = boresight only; within [0, 20]).")] = 5.0,
     band_points: Annotated[int, typer.Option(
         "--band-points", help="Frequencies across the band, edges included.")] = 3,
     rays_per_wavelength: Annotated[float, typer.Option(
@@ -537,6 +555,7 @@ def verify(
     as_json: Annotated[bool, typer.Option("--json", help="Print the sign-off as JSON.")] = False,
     report: Annotated[Path | None, typer.Option(
         "--report", help="Write a one-page HTML sign-off into this folder.")] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Sign-off of a part: measure it, solve its RCS over band and window; PASS/FAIL by the
     worst loss against the budget (exit 0/1), the measured defects as advice."""
@@ -566,11 +585,25 @@ def verify(
         from reports.atomic import check_out_dir
 
         check_out_dir(report, "--report")
+    import sys
+
+    from reports.commands.progress import Reporter, beams_seconds
+
+    reporter = Reporter(quiet)
+    _QUIET["on"] = reporter.quiet
+    n_dir = len(window_offsets(window_deg))
+    # on a terminal only: the part is read and checked inside verify_part, and a bad part's
+    # error must stay the one line of a CI log
+    shown = reporter if sys.stderr.isatty() else Reporter(quiet=True)
+    shown.estimate(f"verify: {n_dir} directions × {band_points} frequencies, part and "
+                   "perfect reference (beams; rays for curved plates take longer; an "
+                   "uncached advice limit adds minutes)",
+                   2 * beams_seconds(n_dir, 5) * band_points + 1.0)
     record = verify_part(mesh, unit, leg, band_hz, loss_budget_db, window_deg, band_points,
                          rays_per_wavelength, target, drawing, advice_limits, method)
     if report is not None:
         write_report(record, report)
-        typer.echo(f"wrote {report}/index.html", err=True)
+        reporter.line(f"wrote {report}/index.html")
     if as_json:
         typer.echo(json.dumps(record))
     else:

@@ -342,11 +342,100 @@ def _write_all(tmp: Path, parts: list[Part], profile: str, only: list[str] | Non
     (tmp / "provenance.json").write_text(json.dumps(record, indent=2, default=str),
                                          encoding="utf-8")
     failed = [c for v in views for c in v["checks"] if c["failed"]]
-    _write_page(tmp, {"summary": summary, "parts": views, "failed": failed,
-                      "warnings": warnings, "provenance": record})
+    head = _headline(tmp, parts, all_checks, warnings)
+    _write_page(tmp, {"summary": summary, "parts": reading_order(views), "failed": failed,
+                      "warnings": warnings, "provenance": record, "headline": head,
+                      "by_suite": sorted(views, key=lambda v: (-v["n_failed"],
+                                                               _read_rank(v["name"])))})
     (tmp / MARKER).write_text(json.dumps({"profile": profile,
                                           "started_utc": record["started_utc"]}) + "\n")
     return summary
+
+
+# -- the first screen --------------------------------------------------------------------------
+
+#: The order of the parts in the page: what a radar engineer reads first (the reflector against
+#: eq. 2.2, the reference targets, the defects and tolerances), the supporting studies after,
+#: the arithmetic of the sizing and the geometry round trips last. Parts not named keep their
+#: run order after these.
+READ_ORDER = ("ruck", "reference_targets", "defects", "non_orth", "chapter3", "montecarlo",
+              "driveby", "estimators", "sizing", "taylor", "geometry")
+
+
+def _read_rank(name: str) -> int:
+    return READ_ORDER.index(name) if name in READ_ORDER else len(READ_ORDER)
+
+
+def reading_order(views: list[dict]) -> list[dict]:
+    """The parts as the page shows them (:data:`READ_ORDER`; stable for the others)."""
+    return sorted(views, key=lambda v: _read_rank(v["name"]))
+
+
+def _boresight_rows(parts: list[Part]) -> list[dict]:
+    """The headline's boresight σ: solver ± uncertainty against eq. 2.2 per leg and frequency
+    (the ruck suite's ``ruck_boresight`` dataset), the 0.1 m leg at 77 GHz first."""
+    ds = next((p.datasets["ruck_boresight"] for p in parts
+               if "ruck_boresight" in p.datasets), None)
+    if ds is None:
+        return []
+    rows = []
+    for leg in ds["leg"].values:
+        for f in ds["freq"].values:
+            cell = ds.sel(leg=leg, freq=f)
+            solver = float(cell["sigma_solver3_dbsm"])
+            eq22 = float(cell["sigma_eq22_dbsm"])
+            unc = float(cell["uncertainty_db"])
+            rows.append({"leg_mm": float(leg) * 1e3, "freq_ghz": float(f) / 1e9,
+                         "solver": solver, "unc": unc, "eq22": eq22, "delta": solver - eq22,
+                         "within": abs(solver - eq22) <= unc})
+    rows.sort(key=lambda r: (abs(r["leg_mm"] - 100) > 1e-6, abs(r["freq_ghz"] - 77) > 1e-6))
+    return rows
+
+
+def _tolerance_rows(parts: list[Part]) -> dict:
+    """The tolerance verdicts: the drawing-units limits and the ISO 2768 classes of the defects
+    suite (full profile), as the headline's short lists."""
+    out = {"limits": [], "classes": [], "caption": ""}
+    for p in parts:
+        limits = p.datasets.get("defects_tolerance")
+        if limits is not None:
+            out["caption"] = figs.caption_of(limits)
+            for k in range(limits.sizes.get("row", 0)):
+                r = {v: limits[v].values[k] for v in limits.data_vars}
+                out["limits"].append({"defect": str(r.get("defect", "")),
+                                      "statistic": str(r.get("statistic", "")),
+                                      "limit": _cell(r.get("limit", "")),
+                                      "unit": str(r.get("unit", "")),
+                                      "worst_loss_db": _cell(r.get("worst_loss_db", ""))})
+        classes = p.datasets.get("defects_tolerance_classes")
+        if classes is not None:
+            for k in range(classes.sizes.get("row", 0)):
+                r = {v: classes[v].values[k] for v in classes.data_vars}
+                out["classes"].append({"standard": str(r.get("standard", "")),
+                                       "cls": str(r.get("class", "")),
+                                       "quantity": str(r.get("quantity", "")),
+                                       "tolerance": _cell(r.get("tolerance", "")),
+                                       "worst_loss_db": _cell(r.get("worst_loss_db", "")),
+                                       "meets": str(r.get("meets_budget", "")) == "yes"})
+    return out
+
+
+def _headline(tmp: Path, parts: list[Part], checks: list[Check], warnings: list[str]) -> dict:
+    """What the first screen shows: the boresight σ against eq. 2.2, the solver against the
+    closed forms as one figure, the tolerance verdicts; the counts by suite come from the
+    parts' views."""
+    head = {"boresight": _boresight_rows(parts), "figure": None, "caption": "",
+            "tolerance": _tolerance_rows(parts)}
+    try:
+        fig, caption = figs.summary_figure(checks)
+        if fig is not None:
+            src = "figures/summary_solver_vs_closed_forms.png"
+            fig.savefig(tmp / src, dpi=100)
+            head["figure"], head["caption"] = src, caption
+            head["n_closed_form"] = len(figs.closed_form_checks(checks))
+    except Exception as exc:  # noqa: BLE001 - the headline figure must not sink the report
+        warnings.append(f"headline: no summary figure ({type(exc).__name__}: {exc})")
+    return head
 
 
 # -- the output folder -------------------------------------------------------------------------

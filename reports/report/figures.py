@@ -69,7 +69,14 @@ DIM_WORDS = {"theta": "θ", "phi": "φ", "freq": "frequency", "psi": "ψ", "delt
              "aspect": "aspect angle ϑ", "radius": "sphere radius a", "pol": "polarization",
              "n_obs": "number of observations", "snr_db": "SNR", "n_targets": "number of targets",
              "estimator": "estimator", "pattern": "error pattern", "realization": "realization",
-             "order": "bounce order", "rx": "receive", "tx": "transmit"}
+             "order": "bounce order", "rx": "receive", "tx": "transmit",
+             "n_repeats": "repeated measurements N per target", "Q_true": "true Q",
+             "Q": "radar health Q", "sigma_phi_rad": "azimuth spread σ_φ",
+             "prior_std": "prior standard deviation of Q", "prior_mean": "prior mean of Q",
+             "delta_L": "grid step ΔL of the loss", "km": "distance driven",
+             "spacing": "reflector spacing", "leg": "leg length l", "gap": "seam gap G",
+             "bow": "bow sagitta H", "L": "loss factor L", "range": "slant range",
+             "pulse_us": "pulse duration τ"}
 
 RADIANS = ("rad", "radian", "radians")
 
@@ -105,6 +112,21 @@ def display(values, units: str):
     return arr, u
 
 
+def drawing_units(values, units: str):
+    """(values, units) of an axis coordinate in a drawing's units: lengths under 5 cm in mm
+    (under 50 µm in µm), angles under 1° in arcmin; otherwise :func:`display`."""
+    values, units = display(values, units)
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "fiu" or arr.size == 0 or not np.isfinite(arr).any():
+        return values, units
+    top = float(np.nanmax(np.abs(arr)))
+    if units == "m" and 0 < top < 0.05:
+        return (arr * 1e6, "µm") if top < 50e-6 else (arr * 1e3, "mm")
+    if units == "deg" and 0 < top < 1.0:
+        return arr * 60.0, "arcmin"
+    return values, units
+
+
 def _unit_text(units: str) -> str:
     return "" if units in ("", "1", None) else f" [{units}]"
 
@@ -118,7 +140,7 @@ def _dim_words(ds, dim: str) -> str:
 def _coord(ds, dim: str):
     """(values, label) of a dimension for an axis, in the report's units."""
     if dim in ds.coords:
-        values, units = display(ds[dim].values, ds[dim].attrs.get("units", ""))
+        values, units = drawing_units(ds[dim].values, ds[dim].attrs.get("units", ""))
     else:
         values, units = np.arange(ds.sizes[dim]), ""
     return values, _dim_words(ds, dim) + _unit_text(units)
@@ -127,7 +149,12 @@ def _coord(ds, dim: str):
 def _fmt_coord(ds, dim: str, value) -> str:
     """'frequency = 77 GHz': a value of a dimension in words and the report's units."""
     units = ds[dim].attrs.get("units", "") if dim in ds.coords else ""
-    shown, units = display(np.asarray([value]), units)
+    if dim in ds.coords and np.asarray(ds[dim].values).dtype.kind in "fiu":
+        scale_all, units_all = drawing_units(ds[dim].values, units)  # the axis's own scale
+        k = int(np.argmin(np.abs(np.asarray(ds[dim].values, float) - float(value))))
+        shown, units = np.asarray([np.asarray(scale_all)[k]]), units_all
+    else:
+        shown, units = display(np.asarray([value]), units)
     v = shown[0]
     text = f"{float(v):.4g}" if np.asarray(v).dtype.kind in "fiu" else str(v)
     return f"{_dim_words(ds, dim)} = {text}{' ' + units if units not in ('', '1') else ''}"
@@ -241,7 +268,10 @@ def _new_figure(n_panels: int = 1, cols: int | None = None):
     cols = cols or (1 if n_panels == 1 else 2)
     rows = math.ceil(n_panels / cols)
     width = 7.0 if cols == 1 else 5.0 * cols
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     fig = Figure(figsize=(width, 4.2 * rows), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)  # a renderer for the layout and the tick-label boxes
     axes = [fig.add_subplot(rows, cols, k + 1) for k in range(n_panels)]
     return fig, axes
 
@@ -311,8 +341,16 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
     if len(groups) > MAX_PANELS:
         notes.append(f"variables of the first {MAX_PANELS} units")
         groups = dict(list(groups.items())[:MAX_PANELS])
+    if x in ds.coords and ds[x].ndim == 1 and ds[x].dtype.kind in "fiu" \
+            and not (np.all(np.diff(ds[x].values) >= 0)):
+        ds = ds.sortby(x)  # a line joins the points in the order of its axis
     fig, axes = _new_figure(len(groups), cols=1)
     xs, xlabel = _coord(ds, x)
+    raw = np.asarray(ds[x].values, float) if x in ds.coords and \
+        ds[x].dtype.kind in "fiu" else None
+    nonzero = raw is not None and np.any(raw != 0)
+    x_scale = float(np.median(np.asarray(xs, float)[raw != 0] / raw[raw != 0])) \
+        if nonzero else 1.0
     few = len(xs) <= FEW_POINTS
     for ax, (units, members) in zip(axes, groups.items(), strict=True):
         series: dict[str, str] = {}
@@ -325,7 +363,7 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
             da = _real(ds[name])
             if x not in da.dims:  # a variable declared on this axis (its own coordinate)
                 own = da.dims[0]
-                px, _ = display(ds[own].values, ds[own].attrs.get("units", ""))
+                px = np.asarray(ds[own].values, float) * x_scale  # the x axis's own unit
                 py, _ = display(da.values, da.attrs.get("units", ""))
                 style = _style(da.assign_attrs(role=role), k=nth)
                 ax.plot(px, py, label=words(da, name), color=f"C{k}", zorder=5, **style)
@@ -355,7 +393,7 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
             if len(members) == 1:
                 ylabel = words(ds[members[0]], members[0]) + _unit_text(units)
             else:
-                ylabel = QUANTITY.get(units, "value") + _unit_text(units)
+                ylabel = _shared_words(ds, members, units) + _unit_text(units)
         ax.set_ylabel(ylabel.strip())
         _scales(ax, ds)
         if ds.attrs.get("figure_ylim"):  # "lo,hi" in the drawn unit (e.g. a dB floor)
@@ -372,9 +410,41 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
             handles += [Line2D([], [], color=c, linewidth=6) for c in series.values()]
             labels += list(series)
         if handles:
-            ax.legend(handles, labels, fontsize="small", loc="upper left",
-                      bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+            _legend(ax, handles, labels)
     return fig
+
+
+#: Legend entries longer than this are wrapped onto more lines (a legend wider than the figure
+#: leaves constrained layout no room for the axes: "axes sizes collapsed to zero").
+LEGEND_WRAP = 34
+
+
+def _legend(ax, handles, labels) -> None:
+    """The legend right of the axes, long entries wrapped; below the axes when it is tall."""
+    import textwrap
+
+    labels = [textwrap.fill(str(t), LEGEND_WRAP) for t in labels]
+    lines = sum(t.count("\n") + 1 for t in labels)
+    if lines > 14:
+        ax.legend(handles, labels, fontsize="small", loc="upper center", ncols=2,
+                  bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0)
+    else:
+        ax.legend(handles, labels, fontsize="small", loc="upper left",
+                  bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+
+
+def _shared_words(ds, members: list[str], units: str) -> str:
+    """The quantity on a vertical axis that several variables share: their common long_name,
+    the quantity of their unit, or their labels."""
+    names = {str(ds[m].attrs.get("long_name", "")) for m in members}
+    if len(names) == 1 and "" not in names:
+        return names.pop()
+    if units in QUANTITY:
+        return QUANTITY[units]
+    words = [str(ds[m].attrs.get("label") or ds[m].attrs.get("long_name") or m)
+             for m in members]
+    text = ", ".join(dict.fromkeys(words))
+    return text if len(text) <= 60 else text[:57].rsplit(" ", 1)[0] + " …"
 
 
 # -- bar and image -----------------------------------------------------------------------------
@@ -700,7 +770,8 @@ def plot_cdf(ds, notes: list[str], warnings: list[str] | None = None):
                     color=f"C{k}", label=words(ds[name], name))
     ax.set_ylabel("empirical CDF")
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel(("loss factor L" if units == "dB" else "value") + _unit_text(units))
+    ax.set_xlabel(("loss factor L" if units == "dB" else
+                   _shared_words(ds, names, units)) + _unit_text(units))
     ax.grid(True, alpha=0.3)
     _scales(ax, ds)
     ax.legend(fontsize="small")
@@ -745,26 +816,195 @@ PLOTTERS = {"line": plot_line, "bar": plot_bar, "image": plot_image, "octant": p
             "histogram": plot_histogram, "cdf": plot_cdf, "pattern": plot_pattern}
 
 
+def title_of(ds) -> str:
+    """The figure's title: its ``figure_title``, else the caption's head (the case: leg, band,
+    the quantity held fixed), cut at the first colon or full stop."""
+    title = str(ds.attrs.get("figure_title", "")).strip()
+    if title:
+        return title
+    head = caption_of(ds)
+    for stop in (": ", ". ", "; "):
+        if stop in head:
+            head = head.split(stop, 1)[0]
+    head = head.strip().rstrip(".")
+    if len(head) > 90:
+        head = head[:87].rsplit(" ", 1)[0] + " …"
+    return head
+
+
+def _visible_ticklabels(axis):
+    """The tick labels of ``axis`` that a reader sees: text, inside the view interval."""
+    lo, hi = sorted(axis.get_view_interval())
+    span = hi - lo
+    out = []
+    for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+        label = tick.label1
+        if not (label.get_visible() and label.get_text().strip()):
+            continue
+        loc = tick.get_loc()
+        if loc is None or not (lo - 1e-9 * span <= loc <= hi + 1e-9 * span):
+            continue
+        out.append(label)
+    return out
+
+
+def overlapping_ticks(fig, renderer=None) -> list[str]:
+    """'axes k x: "0.0015" overlaps "0.0020"' for each pair of tick labels of one axis of
+    ``fig`` whose drawn boxes overlap (from the renderer, after layout)."""
+    if renderer is None:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+    out = []
+    for k, ax in enumerate(fig.axes):
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            labels = _visible_ticklabels(axis)
+            boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in labels]
+            for i in range(len(boxes)):
+                for j in range(i + 1, len(boxes)):
+                    a, b = boxes[i][1], boxes[j][1]
+                    if a.x0 < b.x1 - 0.5 and b.x0 < a.x1 - 0.5 and a.y0 < b.y1 - 0.5 \
+                            and b.y0 < a.y1 - 0.5:
+                        out.append(f"axes {k} {name}: {boxes[i][0]!r} overlaps {boxes[j][0]!r}")
+    return out
+
+
+def _untangle_ticks(fig) -> None:
+    """Rotate the x tick labels of an axes whose labels overlap, then thin them out."""
+    from matplotlib.ticker import MaxNLocator
+
+    for _ in range(2):
+        clashes = overlapping_ticks(fig)
+        if not clashes:
+            return
+        for k in sorted({int(c.split()[1]) for c in clashes}):
+            ax = fig.axes[k]
+            for t in ax.get_xticklabels():
+                t.set_rotation(35)
+                t.set_horizontalalignment("right")
+            if _ and ax.xaxis.get_scale() == "linear" and ax.xaxis.get_major_locator() \
+                    .__class__.__name__ not in ("FixedLocator",):
+                ax.xaxis.set_major_locator(MaxNLocator(5))
+            if any(f"axes {k} y" in c for c in clashes) and ax.yaxis.get_scale() == "linear":
+                ax.yaxis.set_major_locator(MaxNLocator(5))
+
+
+def draw(ds):
+    """``(fig, result)``: the matplotlib Figure of ``ds`` (None for kinds "table"/"none" or on
+    an error) and its FigureResult without a path: caption, kind, error and warnings.
+
+    The figure is titled (:func:`title_of`), laid out and drawn once (tick labels that overlap
+    are rotated); a caller that treats warnings as errors sees matplotlib's here.
+    """
+    kind = kind_of(ds)
+    caption = caption_of(ds)
+    if kind in ("table", "none"):
+        return None, FigureResult(None, caption, kind)
+    if kind not in PLOTTERS:
+        return None, FigureResult(None, caption, kind, f"unknown figure_kind {kind!r} (one of "
+                                  f"{', '.join(KINDS)})")
+    notes: list[str] = []
+    warnings: list[str] = []
+    fig = PLOTTERS[kind](ds, notes, warnings)
+    title = title_of(ds)
+    if title:
+        import textwrap
+
+        fig.suptitle(textwrap.fill(title, 90), fontsize="medium")
+    _untangle_ticks(fig)
+    if notes:
+        caption = (caption + " " if caption else "") + "(Shown at " + ", ".join(notes) + ".)"
+    return fig, FigureResult(None, caption, kind, warnings=warnings)
+
+
 def render(ds, path: Path) -> FigureResult:
     """Draw ``ds`` into the PNG ``path`` with the plotter of its kind (no fallback).
 
     Never raises for a bad dataset: the result then has ``path = None`` and ``error`` set.
     ``warnings`` lists what a reader would find wrong in a drawn figure (raw variable names).
     """
-    kind = kind_of(ds)
-    caption = caption_of(ds)
-    if kind in ("table", "none"):
-        return FigureResult(None, caption, kind)
-    if kind not in PLOTTERS:
-        return FigureResult(None, caption, kind, f"unknown figure_kind {kind!r} (one of "
-                            f"{', '.join(KINDS)})")
-    notes: list[str] = []
-    warnings: list[str] = []
     try:
-        fig = PLOTTERS[kind](ds, notes, warnings)
+        fig, result = draw(ds)
+        if fig is None:
+            return result
         fig.savefig(path, dpi=100)
     except Exception as exc:  # noqa: BLE001 - a figure must not sink the report
-        return FigureResult(None, caption, kind, f"{kind}: {type(exc).__name__}: {exc}")
-    if notes:
-        caption = (caption + " " if caption else "") + "(Shown at " + ", ".join(notes) + ".)"
-    return FigureResult(path, caption, kind, warnings=warnings)
+        kind = kind_of(ds)
+        return FigureResult(None, caption_of(ds), kind, f"{kind}: {type(exc).__name__}: {exc}")
+    result.path = path
+    return result
+
+
+def read_dataset(path: Path):
+    """A dataset of the report's ``data/*.nc`` as the suite made it (complex variables joined
+    from their ``_real``/``_imag`` halves): what :func:`draw` was given."""
+    import xarray as xr
+
+    ds = xr.load_dataset(path)
+    for name in [v for v in ds.data_vars if v.endswith("_real")]:
+        base = name[:-5]
+        if base + "_imag" in ds.data_vars:
+            ds[base] = (ds[name] + 1j * ds[base + "_imag"]).assign_attrs(ds[name].attrs)
+            ds = ds.drop_vars([name, base + "_imag"])
+    return ds
+
+
+# -- the report's first screen -----------------------------------------------------------------
+
+def _is_closed_form_check(c) -> bool:
+    """A check of the solver against a closed form or an independent computation."""
+    j = c.to_json() if hasattr(c, "to_json") else c
+    return (j.get("kind") == "check" and "solver" in str(j.get("name", "")).lower()
+            and isinstance(j.get("tolerance"), int | float) and j["tolerance"] > 0
+            and isinstance(j.get("value"), int | float)
+            and isinstance(j.get("expected"), int | float))
+
+
+def closed_form_checks(checks) -> list:
+    return [c for c in checks if _is_closed_form_check(c)]
+
+
+SUMMARY_CAPTION = ("Every check of the solver against a closed form or an independent "
+                   "computation, as the share of its tolerance it uses: |value − expected| / "
+                   "tolerance, one bar per check (green: passed, red: failed). Read that every "
+                   "bar ends inside the shaded band (≤ 1, the tolerance); the tables of each "
+                   "suite below give the values in their units and where each tolerance comes "
+                   "from.")
+
+
+def summary_figure(checks):
+    """``(fig, caption)``: the solver against the closed forms in one figure (None without such
+    checks): |value − expected| / tolerance per check, with the tolerance band."""
+    import textwrap
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    rows = [c.to_json() if hasattr(c, "to_json") else c for c in closed_form_checks(checks)]
+    if not rows:
+        return None, ""
+    used = [abs(r["value"] - r["expected"]) / r["tolerance"] for r in rows]
+    labels = []
+    for r in rows:
+        name = str(r["name"])
+        name = name if len(name) <= 70 else name[:67].rsplit(" ", 1)[0] + " …"
+        labels.append(f"{r.get('suite', '')}: {name}")
+    height = 1.6 + 0.26 * len(rows)
+    fig = Figure(figsize=(11.0, height), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    y = np.arange(len(rows))[::-1]
+    top = max(1.2, min(max(used) * 1.1, 5.0))
+    ax.axvspan(0.0, 1.0, color="#dafbe1", zorder=0, label="within the tolerance")
+    ax.axvline(1.0, color="k", linewidth=1.0, linestyle="--", zorder=1)
+    colours = ["#1a7f37" if r["passed"] else "#cf222e" for r in rows]
+    ax.barh(y, np.minimum(used, top), color=colours, height=0.7, zorder=2)
+    ax.set_yticks(y, [textwrap.shorten(t, 90) for t in labels], fontsize="x-small")
+    ax.set_xlim(0.0, top)
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    ax.set_xlabel("|solver − closed form| / tolerance [1] (1 = the tolerance)")
+    ax.set_ylabel("check of the solver")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    fig.suptitle(f"Solver against the closed forms: {sum(r['passed'] for r in rows)} of "
+                 f"{len(rows)} checks within their tolerance", fontsize="medium")
+    return fig, SUMMARY_CAPTION

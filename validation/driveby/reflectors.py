@@ -207,14 +207,28 @@ def solve_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
 
 def solve_directions(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
                      rays_per_wavelength: float, method: str = "rays") -> np.ndarray:
-    """Direct solves of S (n, 2, 2) at scattered directions (one solver call each)."""
-    from rcs_solver.api import solve_method
+    """Direct solves of S (n, 2, 2) at scattered directions ``(theta_rad[j], phi_rad[j])``.
+
+    The engine is resolved once. Beams solve the n direction pairs in one call
+    (:func:`rcs_solver.beams_batch.solve_beams_pairs`); rays, whose grid is θ × φ, one solver
+    call per direction."""
+    from rcs_solver.api import resolve_method, solve_method
+    from rcs_solver.beams_batch import solve_beams_pairs
     from rcs_solver.dataset import total_amplitude
 
     mesh = _mesh(m)
+    theta = np.atleast_1d(np.asarray(theta_rad, dtype=float))
+    phi = np.atleast_1d(np.asarray(phi_rad, dtype=float))
+    if len(theta) != len(phi):
+        raise ValueError(f"theta_rad and phi_rad need the same length ({len(theta)}, {len(phi)})")
+    engine, _ = resolve_method(mesh, method)
+    if engine == "beams":
+        _, s, _ = solve_beams_pairs(np.asarray(mesh.vertices), np.asarray(mesh.faces),
+                                    freq_hz, theta, phi)
+        return s[:, 0]
     out = []
-    for th, ph in zip(np.atleast_1d(theta_rad), np.atleast_1d(phi_rad), strict=True):
-        sol = solve_method(mesh, freq_hz, [th], [ph], method=method,
+    for th, ph in zip(theta, phi, strict=True):
+        sol = solve_method(mesh, freq_hz, [th], [ph], method="rays",
                            rays_per_wavelength=rays_per_wavelength)
         out.append(total_amplitude(sol.s_order, sol.orders)[0, 0, 0])
     return np.array(out)

@@ -115,8 +115,15 @@ def seam_checks(gaps_m) -> tuple[list, xr.Dataset]:
     ds.attrs.update(figure_kind="line", figure_x="gap",
                     figure_vars="L_seam_solver_db,L_seam_go_db",
                     figure_ylabel="boresight loss [dB]",
+                    figure_title="Seam gaps G on all three seams, l = 0.1 m, 77 GHz boresight, "
+                                 "triple bounce",
                     caption="Seam gaps, l = 0.1 m, 77 GHz: solver triple bounce vs the exact GO "
-                            "aperture with the gaps cut out")
+                            "aperture with the gaps cut out. Read the loss the gaps cost and "
+                            "that the solver's markers lie on the GO curve (checked within "
+                            f"±0.6 %); {len(gaps_m)} gaps from {min(gaps_m) * 1e3:g} to "
+                            f"{max(gaps_m) * 1e3:g} mm"
+                            + (" (the quick profile's two points; the full profile sweeps "
+                               "0.5–10 mm)." if len(gaps_m) < 4 else "."))
     return checks, ds
 
 
@@ -156,17 +163,44 @@ def bow_checks(fractions, checked_up_to: float, flatness_fraction: float | None
                      "rays steered by the slopes (shown, not checked); ±0.6 %: two σ ratios "
                      "of ±0.3 % ray-grid noise each, second-order path terms k s² l < 0.01 rad "
                      "up to λ/20"))
-    kinds = [r[0] for r in rows]
-    ds = xr.Dataset({
-        name: ("case", np.array([r[i] for r in rows]), {"units": "1", "label": label})
-        for name, i, label in (("L_plus", 2, "solver, +w"), ("L_minus", 3, "solver, −w"),
-                               ("L_even", 4, "solver even part"),
-                               ("L_odd", 5, "solver odd part (walk-off)"),
-                               ("L_model", 6, "aperture-phase model"))},
-        coords={"case": np.arange(len(rows)), "kind": ("case", kinds),
-                "fraction_of_lambda": ("case", np.array([r[1] for r in rows]))})
-    ds.attrs.update(caption="Bow and flatness, l = 0.1 m, 77 GHz boresight: solver (±w, even and "
-                            "odd parts) vs the aperture-phase model")
+    db = lambda x: 10 * np.log10(np.asarray(x, float))  # noqa: E731
+    bows = [r for r in rows if r[0] == "bow"]
+    flat = [r for r in rows if r[0] == "flatness"]
+    h_m = np.array([r[1] * LAM_M for r in bows])
+    data = {name: ("bow", db([r[i] for r in bows]), {"units": "dB", "label": label})
+            for name, i, label in (("L_plus_db", 2, "solver, +H (inward)"),
+                                   ("L_minus_db", 3, "solver, −H (outward)"),
+                                   ("L_even_db", 4, "solver even part ½(L(+H) + L(−H))"))}
+    data["L_model_db"] = ("bow", db([r[6] for r in bows]),
+                          {"units": "dB", "label": "aperture-phase model", "role": "reference"})
+    data["L_odd_pct"] = ("bow", 100.0 * np.array([r[5] for r in bows]),
+                         {"units": "%", "label": "solver odd part ½(L(+H) − L(−H)) (walk-off)",
+                          "long_name": "odd part of L, % of σ perfect"})
+    coords = {"bow": ("bow", h_m, {"units": "m", "long_name": "bow sagitta H"}),
+              "fraction_of_lambda": ("bow", np.array([r[1] for r in bows]),
+                                     {"units": "1", "long_name": "H / λ"})}
+    if flat:  # the flatness zone T = fraction·λ: points on the same axis (its T in place of H)
+        coords["flatness"] = ("flatness", np.array([r[1] * LAM_M for r in flat]),
+                              {"units": "m", "long_name": "flatness zone T", "axis": "bow"})
+        data["L_flatness_even_db"] = ("flatness", db([r[4] for r in flat]), {
+            "units": "dB", "label": "flatness zone T (seed 3), solver even part",
+            "role": "samples"})
+        data["L_flatness_model_db"] = ("flatness", db([r[6] for r in flat]), {
+            "units": "dB", "label": "flatness zone T (seed 3), aperture-phase model",
+            "role": "samples"})
+    ds = xr.Dataset(data, coords=coords)
+    top = max(r[1] for r in bows)
+    ds.attrs.update(
+        figure_kind="line", figure_x="bow",
+        figure_title=f"Bow H on all three plates, l = 0.1 m, 77 GHz boresight, H up to "
+                     f"λ/{1 / top:.0f}",
+        caption=f"Bow and flatness, l = 0.1 m, 77 GHz boresight ({len(bows)} bows H from "
+                f"λ/{1 / min(r[1] for r in bows):.0f} to λ/{1 / max(r[1] for r in bows):.0f}, "
+                f"λ = {LAM_M * 1e3:.2f} mm): read the solver's even part (top, dB) on the "
+                f"aperture-phase model up to λ/{1 / checked_up_to:.0f}, where they are checked, "
+                "and the odd part (bottom, % of the perfect σ), the GO walk-off of rays steered "
+                "by the slopes that the phase model leaves out."
+                + (" The flatness zone is drawn as points at its T." if flat else ""))
     return checks, ds
 
 

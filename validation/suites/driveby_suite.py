@@ -297,6 +297,9 @@ def drive_checks_and_figures(rng) -> tuple[list, dict]:
                        {"units": "m2", "label": "σ_true (free space)"}),
     }, coords={"range": ("range", rng_m, {"units": "m", "long_name": "slant range"})})
     fig1.attrs.update(figure_kind="line", figure_x="range", figure_yscale="log",
+                      figure_ylabel="σ [m²]",
+                      figure_title=f"σ measured on one pass, leg {cfg['reflectors']['leg']:g} m, "
+                                   "ITU LRR 76–77 GHz, two-ray road",
                       caption=f"σ_measured against range for one pass (reflector {mid}, lane "
                               f"{cfg['car']['lane']}, two-ray road, leg "
                               f"{cfg['reflectors']['leg']:g} m): the multipath fades and the "
@@ -323,10 +326,23 @@ def drive_checks_and_figures(rng) -> tuple[list, dict]:
                                                           "role": "reference"}),
     }, coords={"km": ("km", np.array(ks[:n]), {"units": "km",
                                                "long_name": "reflectors passed up to"})})
-    fig2.attrs.update(figure_kind="line", figure_x="km", figure_yscale="log",
+    q_true = float(cfg["radar"]["q"])
+    fig2.attrs.update(figure_kind="line", figure_x="km", figure_yscale="linear",
+                      figure_ylabel="estimate Q̂ of the radar health Q",
+                      figure_title=f"Q̂ along a 2 km two-ray road, leg "
+                                   f"{cfg['reflectors']['leg']:g} m, 76–77 GHz, true "
+                                   f"Q = {q_true:g}",
                       caption="Q̂ along the road (multi-target MLE of eq. 4.29 over the "
                               "reflectors passed so far), two-ray road: the thesis's model "
-                              "(σ' = Q L + n, F = 1) against the extended likelihood.")
+                              "(σ' = Q L + n, F = 1) against the extended likelihood. Read "
+                              "that the extended likelihood settles on the true "
+                              f"Q = {q_true:g} while the thesis's model ends at "
+                              f"Q̂ = {qt[n - 1]:.2f}: it has no road bounce (F = 1), so the "
+                              "two-ray gain F⁴ of every frame (mean well above 1, the deep "
+                              "fades missed) is read as a healthier radar. That bias is a "
+                              "finding about the thesis's model, not a cornercal failure (the "
+                              "driveby suite's finding records, \"thesis model … bias of "
+                              "Q̂\", full profile).")
     return checks, {"driveby_sigma_vs_range": fig1, "driveby_q_along_road": fig2}
 
 
@@ -584,12 +600,18 @@ def detection_distance_figure() -> dict:
         mean[legs.index(r["leg_m"]), sp.index(r["spacing_m"])] = np.nan if v is None else v
     ds = xr.Dataset({"detection_km_mean": (("leg", "spacing"), mean,
                                            {"units": "km", "label": "mean detection distance"})},
-                    coords={"leg": ("leg", legs, {"units": "m"}),
-                            "spacing": ("spacing", sp, {"units": "m"})})
+                    coords={"leg": ("leg", legs, {"units": "m", "long_name": "leg l"}),
+                            "spacing": ("spacing", sp, {"units": "m",
+                                                        "long_name": "reflector spacing"})})
     ds.attrs.update(figure_kind="line", figure_x="spacing", figure_series="leg",
+                    figure_ylabel="distance to the CUSUM alarm [km]",
+                    figure_title="Detection distance after a drop to Q = 0.8, ITU LRR 76–77 GHz, "
+                                 "tolerance class m, 1 false alarm per 10⁶ km",
                     caption="distance driven from the degradation (Q = 0.8) to the CUSUM alarm "
                             "against the reflector spacing, one line per leg (tolerance class m, "
-                            "1 false alarm per 10⁶ km)")
+                            "1 false alarm per 10⁶ km). Read how much sooner a denser or larger "
+                            f"reflector line raises the alarm ({len(sp)} spacings × {len(legs)} "
+                            "legs, drawn as points).")
     return {"driveby_detection_vs_spacing": ds}
 
 

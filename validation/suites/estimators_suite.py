@@ -57,14 +57,52 @@ LEGEND = {
 }
 
 
-def _label(ds, kind: str, x: str, variables: str, caption: str, yscale: str = "linear"):
+#: Words and units of the sweeps' coordinates on a figure's axes.
+COORDS = {
+    "snr_db": {"long_name": "SNR per measurement", "units": "dB"},
+    "n_obs": {"long_name": "observations n", "units": "1"},
+    "n_repeats": {"long_name": "repeated measurements N per target", "units": "1"},
+    "n_targets": {"long_name": "targets K", "units": "1"},
+    "sigma_phi_rad": {"long_name": "azimuth spread σ_φ", "units": "rad"},
+    "prior_std": {"long_name": "prior standard deviation of Q", "units": "1"},
+    "prior_mean": {"long_name": "prior mean of Q", "units": "1"},
+    "Q_true": {"long_name": "true Q", "units": "1"},
+    "Q": {"long_name": "radar health Q", "units": "1"},
+    "delta_L": {"long_name": "grid step ΔL of the loss", "units": "1"},
+    "estimator": {"long_name": "estimator"},
+}
+
+
+def _case(ds) -> str:
+    """The quantities a sweep holds fixed, for its figure's title."""
+    parts = []
+    for key, text in (("snr_db", "SNR {:g} dB"), ("n_repeats", "N = {:g}"),
+                      ("sigma_phi_rad", "σ_φ = {:g}°"), ("Q_true", "Q = {:g}")):
+        v = ds.attrs.get(key)
+        if v is not None and key not in ds.dims:
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                continue
+            parts.append(text.format(v / DEG if key == "sigma_phi_rad" else v))
+    return ", ".join(parts)
+
+
+def _label(ds, kind: str, x: str, variables: str, caption: str, yscale: str = "linear",
+           ylabel: str = "squared error of Q̂ [1]", title: str = ""):
     ds.attrs.update(figure_kind=kind, figure_x=x, figure_vars=variables, caption=caption,
-                    figure_yscale=yscale)
+                    figure_yscale=yscale, figure_ylabel=ylabel)
+    case = _case(ds)
+    ds.attrs["figure_title"] = (title or caption.split(":")[0]) + (f" ({case})" if case else "")
     for name, (label, role) in LEGEND.items():
         if name in ds:
             ds[name].attrs["label"] = label
             if role:
                 ds[name].attrs["role"] = role
+    for name, attrs in COORDS.items():
+        if name in ds.coords:
+            ds[name].attrs.update({k: v for k, v in attrs.items()
+                                   if k not in ds[name].attrs or k == "long_name"})
     return ds
 
 
@@ -300,10 +338,30 @@ def run(profile: str) -> SuiteResult:
                      "mle_vs_n"):
             ds = datasets[name]
             x = next(d for d in ds.dims if d != "trial")
+            words = COORDS.get(x, {}).get("long_name", x)
             _label(ds, "line", x, "mse,variance,crb" if "crb" in ds else "mse,variance",
-                   f"{ds.attrs.get('method', '').upper()} of one target against {x}", "log")
+                   f"{ds.attrs.get('method', '').upper()} of one target against {words}: read "
+                   "how far the mean squared error of Q̂ stays above the Cramér–Rao bound "
+                   "and where it meets the floor Q² Var(L) of one target's unknown loss",
+                   "log", title=f"{ds.attrs.get('method', '').upper()} of one target against "
+                                f"{words}")
         checks += floor_checks(datasets["map_vs_n"], "map")  # the seed's Fig. 4.9
         prior = datasets["map_vs_prior"]
         _label(prior, "line", "prior_std", "mse",
-               "Fig. 4.8: MAP error against the prior width, per prior mean", "log")
+               "Fig. 4.8: MAP error against the prior width, per prior mean: read that a prior "
+               "centred off the true Q costs more as it narrows", "log")
+        fig41 = datasets["fig4_1"]
+        _label(fig41, "line", "Q_true", "Q_hat,Q_hat_sd",
+               "Fig. 4.1: method-of-moments estimates of Q against the true Q, noise-free, one "
+               "line per estimator: read that the mean estimate follows the diagonal and how "
+               "its spread (dashed) grows with Q", ylabel="estimate Q̂ and its spread [1]",
+               title="Fig. 4.1: method-of-moments Q̂ against the true Q")
+        fig41.attrs["figure_series"] = "estimator"
+        fig435 = datasets["fig4_3_5"]
+        _label(fig435, "line", "Q", "likelihood_exact,posterior",
+               "Figs. 4.3-4.5: likelihood (exact integral over L) and posterior of Q for one "
+               "target, peak-normalized, one line per SNR: read how the curve narrows as the "
+               "SNR grows", ylabel="peak-normalized density of Q [1]",
+               title="Figs. 4.3-4.5: likelihood and posterior of Q")
+        fig435.attrs["figure_series"] = "snr_db"
     return SuiteResult(checks, datasets)

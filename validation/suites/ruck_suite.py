@@ -202,5 +202,44 @@ def run(profile: str) -> SuiteResult:
         ds.attrs["note"] = ("eq. (2.2) is exact GO only in the hexagon region "
                             "max(n) ≤ sum of the other two direction cosines; at phi = 45° "
                             f"that is θ ≥ {lo45:.2f}°")
+    datasets["ruck_boresight"] = boresight_dataset(legs, freqs)
     checks += beamwidth_checks()
     return SuiteResult(checks, datasets)
+
+
+def boresight_dataset(legs, freqs, rays_per_wavelength=10.0) -> xr.Dataset:
+    """The report's headline: the solver's σ at boresight (θ₀ = arccos(1/√3), φ = 45°) of each
+    leg and frequency beside eq. (2.2), σ = 4π l⁴/(3λ²), with the ray grid's staircase bound as
+    its uncertainty (no check of its own: the octant checks above hold it to that bound)."""
+    from geometry.fast_mesh import trihedral_mesh
+    from rcs_solver import solve
+
+    th0, ph0 = math.acos(1 / math.sqrt(3)), math.pi / 4
+    freq = np.asarray(freqs, float)
+    solver, eq22, unc = [], [], []
+    for leg in legs:
+        sol = solve(trihedral_mesh((leg,) * 3), freq, [th0], [ph0],
+                    rays_per_wavelength=rays_per_wavelength, orders=[3])
+        s3 = sol.sigma_order_m2.sel(order="3", rx="V", tx="V").values.reshape(len(freq))
+        a = ruck.ruck_area_m2(leg, th0, ph0)
+        bound = ruck.staircase_area_bound_m2(ruck.overlap_perimeter_m(leg, th0, ph0),
+                                             float(sol.attrs["ray_spacing_m"]))
+        solver.append(_db(s3))
+        eq22.append([_db(ruck.ruck_sigma_m2(leg, f, th0, ph0)) for f in freq])
+        unc.append(np.full(len(freq), float(_db((1 + bound / a) ** 2))))  # σ ∝ A²
+    dims = ("leg", "freq")
+    ds = xr.Dataset({
+        "sigma_solver3_dbsm": (dims, np.array(solver), {"units": "dBsm",
+                                                        "label": "solver, triple bounce, VV"}),
+        "sigma_eq22_dbsm": (dims, np.array(eq22), {"units": "dBsm", "label": "eq. (2.2)",
+                                                   "role": "reference"}),
+        "uncertainty_db": (dims, np.array(unc), {"units": "dB", "label": "± staircase bound"}),
+    }, coords={"leg": ("leg", np.asarray(legs, float), {"units": "m", "long_name": "leg l"}),
+               "freq": ("freq", freq, {"units": "Hz", "long_name": "frequency"})})
+    ds.attrs.update(figure_kind="table", theta_rad=th0, phi_rad=ph0,
+                    rays_per_wavelength=rays_per_wavelength,
+                    caption="Boresight RCS (θ₀ = 54.74°, φ = 45°) of the perfect triangular "
+                            "trihedral: the solver's triple bounce against eq. (2.2), "
+                            "σ = 4π l⁴/(3λ²), with the ray grid's staircase bound as the "
+                            "solver's uncertainty")
+    return ds

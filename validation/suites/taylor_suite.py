@@ -38,4 +38,9 @@ def run(profile: str) -> SuiteResult:
                                          [k, k_fd, taylor.K_THESIS]], {"units": "1/rad^2"}),
     }, coords={"factor": ["N", "K"], "source": ["closed form", "finite differences GO",
                                                 "thesis"]})
+    ds.attrs.update(figure_kind="table",
+                    caption="Taylor curvature factors N (eq. 3.18) and K (eq. 3.45) of the GO "
+                            "loss near boresight, in 1/rad²: read that the closed form, finite "
+                            "differences of the GO law and the thesis's printed values agree "
+                            "to the printed digits")
     return SuiteResult(checks, {"taylor_factors": ds})
