@@ -100,8 +100,8 @@ def campaign(eng, config, out: Path) -> dict:
     """Run ``config`` into ``out`` on ``eng``; wall seconds and the task stream's compute."""
     from distributed import get_task_stream
 
+    from validation.compute import active
     from validation.montecarlo.campaign import run_campaign
-    from validation.montecarlo.engine import active
 
     with active(eng), get_task_stream(client=eng.client) as ts:
         t0 = time.perf_counter()
@@ -129,9 +129,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
 
+    from validation.compute.engine import remote_engine
     from validation.montecarlo import store
     from validation.montecarlo.campaign import CampaignConfig
-    from validation.montecarlo.engine import remote_engine
 
     def config(n: int, seed: int = 1) -> CampaignConfig:
         return CampaignConfig(realizations=n, seed=seed, leg_m=0.1, freq_hz=77e9,

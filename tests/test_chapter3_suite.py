@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from validation.checks import suites
 from validation.suites import chapter3_suite as ch3
+from validation.suites.registry import suites
 
 DEG = math.pi / 180
 

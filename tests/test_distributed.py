@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import isolated_cli
-from validation.montecarlo import engine as engines
+from validation.compute import engine as engines
 from validation.montecarlo import store
 from validation.montecarlo.campaign import CampaignConfig, run_campaign
 

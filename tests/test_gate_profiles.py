@@ -39,14 +39,15 @@ def test_a_crashing_suite_is_one_failed_check_and_the_others_still_run(monkeypat
     """`validate` isolates suites: one that raises becomes '<suite> ran to completion' = FAIL
     and the rest of the profile still runs (issue 9 §4)."""
     from validation import checks as vc
+    from validation.suites import registry
 
-    vc.suites("quick")  # registers the suites
+    registry.suites("quick")  # registers the suites
     boom = vc.Suite("boom", "raises", ("quick",), lambda profile: 1 / 0)
     fine = vc.Suite("fine", "one check", ("quick",),
                     lambda profile: vc.SuiteResult([vc.check_close("x", 1.0, 1.0, 0.0,
                                                                    source="s", note="n")]))
-    monkeypatch.setattr(vc, "suites", lambda profile: [boom, fine])
-    out = vc.run_suites("quick")
+    monkeypatch.setattr(registry, "suites", lambda profile: [boom, fine])
+    out = registry.run_suites("quick")
     assert [c.name for c in out["boom"].checks] == ["boom ran to completion"]
     assert out["boom"].checks[0].failed and "ZeroDivisionError" in out["boom"].checks[0].note
     assert "ZeroDivisionError" in out["boom"].error

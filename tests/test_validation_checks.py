@@ -7,7 +7,8 @@ import math
 import pytest
 
 from geometry.errors import InputError
-from validation.checks import check_close, run_suites, suites
+from validation.checks import check_close
+from validation.suites.registry import run_suites, suites
 
 
 def test_check_close_passes_within_and_fails_outside_the_tolerance():

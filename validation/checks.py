@@ -2,7 +2,10 @@
 
 A *suite* is a function that runs one family of checks (e.g. "plate closed forms") and returns
 its :class:`Check` records plus the labelled datasets behind its figures. Suites register
-themselves with :func:`suite`; :func:`run_suites` runs those of a profile ("quick" or "full").
+themselves with :func:`suite` (into :data:`_SUITES`); :func:`run_one` runs one in isolation.
+Finding and running the suites of a profile ("quick" or "full") is the suites' own registry,
+:mod:`validation.suites.registry` (``suites(profile)``, ``run_suites(profile)``): this module
+imports no suite.
 
 JSON form of a check (the contract of `cornercal validate --json` and DIR/checks.json):
 ``{"name", "value", "expected", "tolerance", "passed"}`` plus the keys ``kind``, ``unit``,
@@ -163,28 +166,6 @@ def suite(name: str, title: str, profiles: tuple[str, ...] = PROFILES):
         return fn
 
     return register
-
-
-def suites(profile: str) -> list[Suite]:
-    """The registered suites that belong to ``profile`` (import validation.suites first)."""
-    from geometry.errors import InputError
-
-    if profile not in PROFILES:
-        raise InputError("--profile", f"must be one of {', '.join(PROFILES)}", profile)
-    import validation.suites  # noqa: F401  (registers the suites)
-
-    return [s for s in _SUITES.values() if profile in s.profiles]
-
-
-def run_suites(profile: str, progress: Callable[[str], None] | None = None
-               ) -> dict[str, SuiteResult]:
-    """Run every suite of ``profile`` in registration order; ``progress(name)`` before each."""
-    out = {}
-    for s in suites(profile):
-        if progress is not None:
-            progress(s.name)
-        out[s.name] = run_one(s, profile)
-    return out
 
 
 def crashed(name: str, exc: BaseException) -> Check:

@@ -7,7 +7,7 @@ cluster of N worker processes (one per GPU with dask-cuda on a CUDA machine); ``
 ADDRESS``: an existing cluster (``tcp://HOST:PORT`` or a scheduler file ``*.json``; see
 docs/distributed.md). :func:`check_engine_options` validates them before any work, and
 :func:`engine_for` starts (and finally stops) the engine and makes it the current one
-(:func:`validation.montecarlo.engine.active`). Connection faults — an unreachable scheduler, no
+(:func:`validation.compute.active`). Connection faults — an unreachable scheduler, no
 workers, workers with another cornercal — are :class:`~geometry.errors.InputError`: one line,
 exit 2, raised before anything is written.
 """
@@ -36,7 +36,7 @@ SchedulerOpt = Annotated[str | None, typer.Option("--scheduler", help=SCHEDULER_
 def check_engine_options(workers: int | None, scheduler: str | None) -> None:
     """Raise :class:`InputError` for a bad ``--workers`` / ``--scheduler`` (no work done)."""
     from rcs_solver.variant import usable_cpu_count
-    from validation.montecarlo.engine import check_address
+    from validation.compute.engine import check_address
 
     if workers is not None and scheduler is not None:
         raise InputError("--workers", "cannot be combined with --scheduler (pick one engine)",
@@ -63,7 +63,7 @@ def check_engine_options(workers: int | None, scheduler: str | None) -> None:
 @contextlib.contextmanager
 def engine_for(workers: int | None, scheduler: str | None, *, variant: str | None = None):
     """Start the engine the options ask for, make it current, stop it at the end."""
-    from validation.montecarlo.engine import engine_session
+    from validation.compute.engine import engine_session
 
     check_engine_options(workers, scheduler)
     with engine_session(workers, scheduler, variant=variant) as eng:

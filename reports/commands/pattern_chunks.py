@@ -61,7 +61,7 @@ def check_options(options: dict) -> None:
 def pattern_block(options: dict, theta_deg: str, ctx: dict | None = None):
     """Solve the rows ``theta_deg`` (comma list) of the pattern ``options`` describe."""
     from reports.commands import rcs_cmd
-    from validation.montecarlo.tasks import _prepare_worker
+    from validation.compute import prepare_worker as _prepare_worker
 
     _prepare_worker(ctx)
     return rcs_cmd._solve(**{**options, "theta_deg": theta_deg})

@@ -5,7 +5,7 @@ report-side sections and the validation suites of the profile (``--suite`` picks
 repeat it) and writes DIR/index.html, DIR/checks.json, DIR/provenance.json, DIR/tables/*.csv,
 DIR/figures/*.png and DIR/data/*.nc, all at once at the end (see reports/report/build.py).
 Progress goes to stderr. ``--workers N`` / ``--scheduler ADDRESS`` run the suites' campaigns on
-Dask (the current engine, :func:`validation.montecarlo.engine.active`). ``--json`` prints
+Dask (the current engine, :func:`validation.compute.active`). ``--json`` prints
 {"profile", "out", "n_checks", "n_passed", "n_failed", "n_findings", "checks_json"}: a finding
 (a thesis number beside cornercal's value, kind "finding") counts neither as passed nor as
 failed. Exit code 0 when every check passes,

@@ -23,10 +23,12 @@ from geometry.errors import InputError
 
 def run_validate(profile: str, progress=None) -> list:
     """All records of ``profile`` (a flat list of validation.checks.Check, findings included)."""
-    from validation.checks import PROFILES, run_suites
+    from validation.checks import PROFILES
 
     if profile not in PROFILES:
         raise InputError("--profile", f"one of {'|'.join(PROFILES)}", profile)
+    from validation.suites.registry import run_suites  # imports (registers) every suite
+
     results = run_suites(profile, progress=progress)
     return [c for r in results.values() for c in r.checks]
 

@@ -118,7 +118,7 @@ class Progress:
 
 def available(profile: str) -> list[tuple[str, str, str, Callable]]:
     """(name, title, kind, run) of the sections and suites of ``profile``, in report order."""
-    from validation.checks import suites
+    from validation.suites.registry import suites
 
     if profile not in PROFILES:
         raise InputError("--profile", f"must be one of {', '.join(PROFILES)}", profile)
@@ -460,7 +460,7 @@ def _move_into_place(tmp: Path, out: Path) -> None:
 
 def _engine_record() -> dict:
     """Where the campaigns ran: the engine ``report --workers/--scheduler`` made current."""
-    from validation.montecarlo.engine import current
+    from validation.compute import current
 
     return current().describe()
 

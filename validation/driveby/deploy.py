@@ -183,9 +183,9 @@ def design_task(cfg, leg_m, spacing_m, tolerance_class, kw: dict, patterns: list
     """One design on an engine's worker: ``patterns`` = ``[(key, θ grid, φ grid, S, solve s)]``
     (solved once for the whole table, :func:`simulate.solve_patterns`) seed the worker's pattern
     cache, then :func:`evaluate_design` runs exactly as in one process."""
-    from validation.montecarlo.tasks import _prepare_worker
+    from validation.compute import prepare_worker
 
-    _prepare_worker(ctx)
+    prepare_worker(ctx)
     for key, th, ph, s, seconds in patterns:
         if key not in simulate._PATTERN_CACHE:
             simulate._PATTERN_CACHE[key] = reflectors.Pattern(th, ph, s, seconds)
@@ -197,17 +197,17 @@ def design_table(cfg, legs_m, spacings_m, classes, *, q_alarm, false_alarms_per_
                  calibration_patterns=None, progress=None, engine=None):
     """Every combination leg × spacing × class, in that nesting order.
 
-    ``engine`` (default: the current campaign engine, :func:`validation.montecarlo.engine.
-    current`): in-process, the designs run one after the other in this process (each pattern
-    solved when first needed and reused across spacings). On a Dask engine (``deploy --workers
+    ``engine`` (default: the current campaign engine, :func:`validation.compute.current`):
+    in-process, the designs run one after the other in this process (each pattern solved when
+    first needed and reused across spacings). On a Dask engine (``deploy --workers
     N`` / ``--scheduler``) every distinct pattern of the table is one task (parameters only),
     then every design is one task carrying the solved patterns it needs; the rows come back in
     the same order and equal the in-process ones to the solver's float round-off (each design's
     draws come from its own seed, not from the order in which tasks run).
     """
-    from validation.montecarlo import engine as engines
+    from validation import compute
 
-    eng = engines.current() if engine is None else engine
+    eng = compute.current() if engine is None else engine
     kw = {"q_alarm": q_alarm, "q_degraded": q_alarm if q_degraded is None else q_degraded,
           "false_alarms_per_1e6_km": false_alarms_per_1e6_km, "seed": seed, "n_cars": n_cars,
           "max_km": max_km, "n_patterns": n_patterns,

@@ -108,9 +108,9 @@ def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
     """One manufactured reflector's pattern, on an engine's worker: parameters in (legs m,
     dihedral errors rad, frequency Hz, the θ and φ grids rad, rays per λ), S out
     (``{"s": (n_θ, n_φ, 2, 2) complex, m; "solve_seconds"}``); the worker meshes it itself."""
-    from validation.montecarlo.tasks import _prepare_worker
+    from validation.compute import prepare_worker
 
-    _prepare_worker(ctx)
+    prepare_worker(ctx)
     m = reflectors.Manufactured(tuple(map(float, legs_m)), tuple(map(float, dihedral_errors_rad)))
     pat = reflectors.solve_pattern(m, freq_hz, np.asarray(theta_rad), np.asarray(phi_rad), rpw,
                                    method)
@@ -120,7 +120,7 @@ def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
 def solve_patterns(requests, progress=None, engine=None) -> int:
     """Solve the patterns of ``requests`` (``(m, freq_hz, θ grid, φ grid, rays per λ)`` each)
     that are not yet cached, as tasks on ``engine`` (default: the current campaign engine,
-    :func:`validation.montecarlo.engine.current`), and cache them; returns how many were solved.
+    :func:`validation.compute.current`), and cache them; returns how many were solved.
 
     In-process (no ``--workers`` / ``--scheduler``) nothing is done here: :func:`prepare` solves
     each pattern when it first needs it, exactly as without an engine. On a Dask engine one task
@@ -128,9 +128,9 @@ def solve_patterns(requests, progress=None, engine=None) -> int:
     in-process ones to the solver's float round-off (its float64 sums are atomic adds whose
     order varies with the threads: ~4e-15 relative, also between two in-process runs).
     """
-    from validation.montecarlo import engine as engines
+    from validation import compute
 
-    eng = engines.current() if engine is None else engine
+    eng = compute.current() if engine is None else engine
     if not getattr(eng, "distributed", False):
         return 0
     todo: dict = {}

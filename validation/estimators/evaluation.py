@@ -473,10 +473,10 @@ def run_all(seed: int = 0, n_trials: int = 500, quick: bool = False) -> dict[str
     """All studies. ``quick`` shrinks every Monte Carlo size (for smoke tests).
 
     The studies are independent (each has its own seed), so they run on the current campaign
-    engine (:func:`validation.montecarlo.engine.current`: in-process unless ``report
+    engine (:func:`validation.compute.current`: in-process unless ``report
     --workers/--scheduler`` made a Dask engine current); the results do not depend on it.
     """
-    from validation.montecarlo import engine as engines
+    from validation import compute as engines
 
     ss = np.random.SeedSequence(seed)
     seeds = [int(c.generate_state(1)[0]) for c in ss.spawn(12)]

@@ -53,7 +53,14 @@ import numpy as np
 
 from geometry.errors import InputError
 from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
-from validation.montecarlo.campaign import (
+from validation.compute import cached, current, prepare_worker
+from validation.montecarlo.defect_limits import (  # noqa: F401 - part of this module's API
+    DEFAULT_CORR_M,
+    NEW_FAMILIES,
+    family_limit,
+    first_guess,
+)
+from validation.montecarlo.realizations import (
     MAX_REALIZATIONS,
     standard_draws,
 )
@@ -64,8 +71,6 @@ from validation.montecarlo.tolerance import (
 )
 
 DEFECTS = ("dihedral", "leg", "orientation", "flatness", "roughness", "seam")
-NEW_FAMILIES = ("flatness", "roughness", "seam")
-DEFAULT_CORR_M = 5e-3
 ARCMIN_PER_RAD = 60.0 * 180.0 / math.pi
 
 #: ISO 2768-1:1989, Table 3 "Permissible deviations for angular dimensions", by the length of
@@ -258,32 +263,6 @@ class DefectBandEvaluator(BandEvaluator):
                     seam_gap_m=scale * lim.get("seam", 0.0), seed=self.seed + 1,
                     realization=idx)
         return Trihedral(legs, dih), d
-
-
-def family_limit(family: str, leg_m: float, corr_m: float = DEFAULT_CORR_M) -> float:
-    """Largest limit searched (SI): the geometry's own bounds (plates must not intersect)."""
-    if family == "flatness":
-        return 0.02 * leg_m  # 2 mm at l = 0.1 m: a slope of ≈ 8° on the plate
-    if family == "roughness":
-        from geometry.defects import MAX_RMS_SLOPE
-
-        return min(leg_m / 100.0, MAX_RMS_SLOPE * corr_m / math.sqrt(2.0))
-    if family == "seam":
-        return 0.2 * leg_m
-    raise KeyError(family)
-
-
-def first_guess(family: str, leg_m: float, threshold: float, freq_max_hz: float) -> float:
-    """A start from closed laws (Ruze; the phase of a zone ≈ 4 rms; GO aperture of the seams)."""
-    from validation.laws.ruze import ruze_rq_for_loss
-
-    rq = ruze_rq_for_loss(threshold, freq_max_hz)
-    if family == "roughness":
-        return rq
-    if family == "flatness":
-        return 4.0 * rq
-    # seam: the cut aperture (l − 2G)²/l² per plate, squared for σ
-    return 0.5 * leg_m * (1.0 - threshold ** 0.25)
 
 
 # --- the flatness limits ------------------------------------------------------------------------
@@ -580,8 +559,6 @@ def _quantile_db(worst: np.ndarray, required: int) -> float:
 
 def _evaluator(config, leg: float, variant: str | None):
     """The band evaluator of one leg, built once per process (a Dask worker keeps its own)."""
-    from validation.montecarlo import tasks
-
     def build():
         return DefectBandEvaluator(leg, config.frequencies_hz(), seed=config.seed,
                                    corr_m=config.corr_m, polarization=config.polarization,
@@ -591,14 +568,12 @@ def _evaluator(config, leg: float, variant: str | None):
                                    leg_mode="common", variant=variant,
                                    method=config.method)
 
-    return tasks._cached(("defect-band", repr(config), float(leg), variant), build)
+    return cached(("defect-band", repr(config), float(leg), variant), build)
 
 
 def _defect_row(config, leg: float, defect: str, variant, progress, ctx) -> tuple:
     """The largest spread of one defect at one leg: (leg, defect, table row, limit)."""
-    from validation.montecarlo import tasks
-
-    tasks._prepare_worker(ctx)
+    prepare_worker(ctx)
     n = config.n_realizations()
     required = cp_required(n, config.confidence, config.cp_level)
     z = _draws(config.seed, n)
@@ -656,8 +631,6 @@ def defect_tolerance_table(config: DefectToleranceConfig, *,
                            variant: str | None = None) -> dict:
     """``{"rows": [...], "combined": [...], "classes": [...], "settings": {...}}`` (see the
     module docs); limits in the drawing's units (``unit`` of each row)."""
-    from validation.montecarlo import engine as engines
-
     config.validate()
     n = config.n_realizations()
     required = cp_required(n, config.confidence, config.cp_level)
@@ -665,7 +638,7 @@ def defect_tolerance_table(config: DefectToleranceConfig, *,
     z_indep = _draws(config.seed + 1, n)
     freqs = config.frequencies_hz()
     rows, combined, classes = [], [], []
-    eng = engines.current()
+    eng = current()
     ctx = eng.worker_context() if getattr(eng, "distributed", False) else None
     # every (leg, defect) search is independent: one task each on the current engine
     # (in-process by default; a Dask engine with --workers/--scheduler); the evaluator of a leg

@@ -9,7 +9,7 @@ Layout (CONVENTIONS.md, "Results on disk"): dimension ``realization``; variables
   (they follow from the seed alone);
 * ``done`` (realization, int8): 1 where the loss factors are computed.
 
-Attributes: every :class:`~validation.montecarlo.campaign.CampaignConfig` field (``cfg_*``),
+Attributes: every :class:`~validation.montecarlo.realizations.CampaignConfig` field (``cfg_*``),
 the seed, the argument ``fingerprint``, ``sigma_ideal_m2``, solver provenance, ``complete``,
 ``elapsed_s`` (summed over sessions) and ``sessions``.
 
@@ -31,53 +31,34 @@ updated by it after every chunk. Zarr format 2: every Zarr reader understands it
 string coordinates (``leg``, ``angle``) have a stable encoding there. Resuming, refusal of a
 store made with other arguments and of anything not cornercal's are as for netCDF;
 :func:`load` reads both and :func:`export_netcdf` writes a finished campaign as netCDF.
+
+The mechanics (atomic files, the preallocated store, region writes, ``done``, missing chunks)
+are :mod:`validation.compute.store`'s; this module adds what makes them a campaign: the layout,
+the fingerprint check and the provenance attributes.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
-import uuid
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from geometry.errors import InputError
-from validation.montecarlo.campaign import CampaignConfig, sample
+from validation.compute import store as chunked
+from validation.compute.store import ZARR_FORMAT, ZARR_SUFFIX, check_out, is_zarr
 from validation.montecarlo.losses import DESCRIPTIONS, LOSS_FACTORS
+from validation.montecarlo.realizations import CampaignConfig, sample, solver_info
 
 KIND = "cornercal Monte Carlo campaign"
-ENGINE = "h5netcdf"
-ZARR_SUFFIX = ".zarr"
-ZARR_FORMAT = 2
+ENGINE = chunked.NETCDF_ENGINE
+#: How the refusals name what a path should have been ("... a readable cornercal Monte Carlo
+#: file / store").
+WHAT = "cornercal Monte Carlo"
 
-
-def is_zarr(path) -> bool:
-    """A campaign path ending in ``.zarr`` is a Zarr store (a folder); anything else netCDF."""
-    return Path(path).suffix.lower() == ZARR_SUFFIX
-
-
-def check_out(path: Path) -> Path:
-    """The output path must be a file in an existing, writable folder."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError("--out", "the output folder must exist", str(parent))
-    if not os.access(parent, os.W_OK):
-        raise InputError("--out", "the output folder must be writable", str(parent))
-    if is_zarr(path):
-        if path.exists() and not path.is_dir():
-            raise InputError("--out", "a .zarr store is a folder; this is a file", str(path))
-        if path.exists() and not os.access(path, os.W_OK):
-            raise InputError("--out", "exists and is not writable", str(path))
-        return path
-    if path.is_dir():
-        raise InputError("--out", "must be a file path, not a folder", str(path))
-    if path.exists() and not os.access(path, os.W_OK):
-        raise InputError("--out", "exists and is not writable", str(path))
-    return path
+__all__ = ["ENGINE", "KIND", "ZARR_FORMAT", "ZARR_SUFFIX", "InputError", "NetcdfCampaign",
+           "ZarrCampaign", "add_time", "check", "check_out", "export_netcdf", "finalize",
+           "is_zarr", "load", "new_dataset", "open_campaign", "prepare", "save", "solver_attrs"]
 
 
 def new_dataset(config: CampaignConfig) -> xr.Dataset:
@@ -121,14 +102,7 @@ def new_dataset(config: CampaignConfig) -> xr.Dataset:
 
 
 def _read(path: Path) -> xr.Dataset:
-    if is_zarr(path):
-        return _read_zarr(path)
-    try:
-        with xr.open_dataset(path, engine=ENGINE) as ds:
-            return ds.load()
-    except Exception as exc:  # not netCDF, or damaged
-        raise InputError("--out", "exists but is not a readable cornercal Monte Carlo file; "
-                         "refusing to overwrite it", f"{path} ({type(exc).__name__})") from None
+    return chunked.read(path, WHAT)
 
 
 def prepare(path, config: CampaignConfig) -> xr.Dataset:
@@ -166,7 +140,7 @@ def check(path, config: CampaignConfig) -> Path:
     path = check_out(Path(path))
     if path.exists():
         if is_zarr(path):
-            _check_same(_zarr_attrs(path), config, path)
+            _check_same(chunked.zarr_attrs(path, WHAT), config, path)
         else:
             _check_same(_read(path).attrs, config, path)
     return path
@@ -174,22 +148,12 @@ def check(path, config: CampaignConfig) -> Path:
 
 def save(ds: xr.Dataset, path) -> None:
     """Write ``ds`` to ``path`` through a temporary in the same folder (atomic replace)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".nc.part", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine=ENGINE)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; give the mode a new file would get
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    chunked.save_netcdf(ds, path)
 
 
 def solver_attrs(info: dict, sessions: int) -> dict:
-    """Provenance attributes from a solver's :func:`~validation.montecarlo.tasks.solver_info`."""
+    """Provenance attributes from a solver's :func:`~validation.montecarlo.realizations.
+    solver_info`."""
     return {
         **info,
         "ideal": "perfect reflector, nominal leg, boresight, same frequency and polarization, "
@@ -203,21 +167,15 @@ def solver_attrs(info: dict, sessions: int) -> dict:
 
 def set_solver_attrs(ds: xr.Dataset, solver) -> None:
     """Provenance of the solver session (variant, versions, settings, σ_ideal)."""
-    from validation.montecarlo.tasks import solver_info
-
     ds.attrs.update(solver_attrs(solver_info(solver), ds.attrs.get("sessions", 0)))
 
 
-def add_time(ds: xr.Dataset, seconds: float) -> None:
-    ds.attrs["elapsed_s"] = float(ds.attrs.get("elapsed_s", 0.0)) + float(seconds)
+add_time = chunked.add_time
 
 
 def finalize(ds: xr.Dataset, path) -> xr.Dataset:
     """Mark a fully computed campaign complete (written once more) and return it."""
-    if np.asarray(ds["done"].values).all() and not int(ds.attrs.get("complete", 0)):
-        ds.attrs["complete"] = 1
-        save(ds, path)
-    return ds
+    return chunked.finalize_netcdf(ds, path)
 
 
 def load(path) -> xr.Dataset:
@@ -230,129 +188,32 @@ def load(path) -> xr.Dataset:
 
 # -- Zarr stores -------------------------------------------------------------------------------
 
-def _zarr_attrs(path: Path) -> dict:
-    import zarr
-
-    try:
-        return dict(zarr.open_group(str(path), mode="r", zarr_format=ZARR_FORMAT).attrs)
-    except Exception as exc:  # not a Zarr group, or damaged
-        raise InputError("--out", "exists but is not a readable cornercal Monte Carlo store; "
-                         "refusing to overwrite it", f"{path} ({type(exc).__name__})") from None
+def _lazy(config: CampaignConfig) -> dict:
+    """The variables a new store leaves unwritten (their fill values): ``done`` and the loss
+    factors."""
+    return {"done": 0, **{name: np.nan for name in LOSS_FACTORS if name in config.factors()}}
 
 
-def _read_zarr(path: Path) -> xr.Dataset:
-    _zarr_attrs(path)
-    try:
-        with xr.open_zarr(path, consolidated=False, zarr_format=ZARR_FORMAT) as ds:
-            return ds.load()
-    except Exception as exc:  # noqa: BLE001 - damaged store
-        raise InputError("--out", "exists but is not a readable cornercal Monte Carlo store",
-                         f"{path} ({type(exc).__name__})") from None
-
-
-def _zarr_template(config: CampaignConfig) -> tuple[xr.Dataset, dict]:
-    """The new campaign with lazy (unwritten) loss factors and ``done``, and its encoding."""
-    import dask.array as da
-
-    ds = new_dataset(config)
-    n, c = int(config.realizations), int(config.chunk_size)
-    encoding = {}
-    for name, var in ds.data_vars.items():
-        if name == "done" or name in LOSS_FACTORS:
-            fill = 0 if name == "done" else np.nan
-            lazy = da.full(n, fill, dtype=var.dtype, chunks=c)
-            ds[name] = (var.dims, lazy, var.attrs)
-        encoding[name] = {"chunks": (c,) + tuple(ds[name].shape[1:])}
-    return ds, encoding
-
-
-class ZarrCampaign:
+class ZarrCampaign(chunked.ZarrStore):
     """A campaign in a Zarr store: chunk-aligned region writes, attributes kept current."""
 
-    def __init__(self, path: Path, attrs: dict, done: np.ndarray):
-        self.path = Path(path)
-        self.attrs = attrs
-        self.done = done.astype(bool)
+    dim = "realization"
+    what = WHAT
 
     @classmethod
     def open(cls, path, config: CampaignConfig) -> ZarrCampaign:
         """Reopen ``path`` to resume, or create it whole (temporary folder, then rename)."""
-        import zarr
-
-        path = check_out(Path(path))
-        if path.exists():
-            attrs = _zarr_attrs(path)
-            _check_same(attrs, config, path)
-            group = zarr.open_group(str(path), mode="r", zarr_format=ZARR_FORMAT)
-            return cls(path, attrs, np.asarray(group["done"][:]))
-        ds, encoding = _zarr_template(config)
-        tmp = path.parent / f".{path.name}.part-{uuid.uuid4().hex[:8]}"
-        try:
-            ds.to_zarr(tmp, mode="w-", compute=False, encoding=encoding, consolidated=False,
-                       zarr_format=ZARR_FORMAT)
-            mask = os.umask(0)
-            os.umask(mask)
-            os.chmod(tmp, 0o777 & ~mask)
-            os.rename(tmp, path)  # fails if a store appeared meanwhile: never overwrites
-        finally:
-            if tmp.exists():
-                shutil.rmtree(tmp, ignore_errors=True)
-        return cls(path, dict(ds.attrs), np.zeros(int(config.realizations), bool))
-
-    def write_chunk(self, start: int, stop: int, losses: dict, seconds: float) -> None:
-        """Write one finished chunk into its own region, then its ``done``, then the times.
-
-        ``done`` is written only after the loss factors are on disk: a writer killed in
-        between leaves the chunk not done, and it is solved again on resume.
-        """
-        n = stop - start
-        region = {"realization": slice(start, stop)}
-        part = {name: (("realization",), np.asarray(values, float))
-                for name, values in losses.items()}
-        for data in (part, {"done": (("realization",), np.ones(n, np.int8))}):
-            xr.Dataset(data).to_zarr(self.path, region=region, mode="r+", consolidated=False,
-                                     zarr_format=ZARR_FORMAT)
-        self.done[start:stop] = True
-        self.update_attrs({"elapsed_s": float(self.attrs.get("elapsed_s", 0.0)) + seconds})
-
-    def update_attrs(self, attrs: dict) -> None:
-        import zarr
-
-        self.attrs.update(attrs)
-        zarr.open_group(str(self.path), mode="r+", zarr_format=ZARR_FORMAT).attrs.update(attrs)
-
-    def finalize(self) -> xr.Dataset:
-        if self.done.all() and not int(self.attrs.get("complete", 0)):
-            self.update_attrs({"complete": 1})
-        return _read_zarr(self.path)
+        return cls.open_store(path, new=lambda: new_dataset(config),
+                              check=lambda attrs, p: _check_same(attrs, config, p),
+                              chunk_size=int(config.chunk_size), lazy=_lazy(config))
 
 
-class NetcdfCampaign:
+class NetcdfCampaign(chunked.NetcdfStore):
     """A campaign in one netCDF file, rewritten atomically after every chunk (small results)."""
-
-    def __init__(self, path: Path, ds: xr.Dataset):
-        self.path = Path(path)
-        self.ds = ds
-        self.attrs = ds.attrs
-        self.done = np.asarray(ds["done"].values, dtype=bool).copy()
 
     @classmethod
     def open(cls, path, config: CampaignConfig) -> NetcdfCampaign:
         return cls(Path(path), prepare(path, config))
-
-    def write_chunk(self, start: int, stop: int, losses: dict, seconds: float) -> None:
-        for name, values in losses.items():
-            self.ds[name].values[start:stop] = values
-        self.ds["done"].values[start:stop] = 1
-        self.done[start:stop] = True
-        add_time(self.ds, seconds)
-        save(self.ds, self.path)
-
-    def update_attrs(self, attrs: dict) -> None:
-        self.ds.attrs.update(attrs)
-
-    def finalize(self) -> xr.Dataset:
-        return finalize(self.ds, self.path)
 
 
 def open_campaign(path, config: CampaignConfig):
@@ -364,8 +225,4 @@ def open_campaign(path, config: CampaignConfig):
 
 def export_netcdf(ds: xr.Dataset, path) -> None:
     """Write a (finished) campaign as one netCDF file, atomically (``--export mc.nc``)."""
-    out = ds.copy()
-    out["done"] = out["done"].astype(np.int8)
-    for name in out.variables:
-        out[name].encoding = {}
-    save(out, Path(path))
+    chunked.export_netcdf(ds, path)

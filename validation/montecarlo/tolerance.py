@@ -69,7 +69,9 @@ import scipy.stats
 
 from geometry.errors import InputError
 from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
-from validation.montecarlo.campaign import (
+from validation.compute import cached, current, prepare_worker
+from validation.montecarlo import defect_limits
+from validation.montecarlo.realizations import (
     MAX_REALIZATIONS,
     MAX_SIGMA_DIHEDRAL_RAD,
     MAX_SIGMA_LEG_FRACTION,
@@ -212,9 +214,7 @@ def binomial_se(k: int, n: int) -> float:
 def family_limit(family: str, leg_m: float, corr_m: float = 5e-3) -> float:
     """Largest σ searched for a family (the campaign's limits), SI."""
     if family in ("flatness", "roughness", "seam"):  # plate defects (defect_tolerance.py)
-        from validation.montecarlo import defect_tolerance
-
-        return defect_tolerance.family_limit(family, leg_m, corr_m)
+        return defect_limits.family_limit(family, leg_m, corr_m)
     if family in ("dihedral", "dihedral_common"):
         return MAX_SIGMA_DIHEDRAL_RAD
     if family == "leg":
@@ -226,9 +226,7 @@ def first_guess(family: str, leg_m: float, threshold: float, confidence: float,
                 freq_max_hz: float) -> float:
     """A first σ from the seed's laws (sinc⁴, GO curvature, (l/l₀)⁴); only a starting point."""
     if family in ("flatness", "roughness", "seam"):  # plate defects (defect_tolerance.py)
-        from validation.montecarlo import defect_tolerance
-
-        return defect_tolerance.first_guess(family, leg_m, threshold, freq_max_hz)
+        return defect_limits.first_guess(family, leg_m, threshold, freq_max_hz)
     from validation.laws.non_orth import inverse_main_lobe
 
     if family in ("dihedral", "dihedral_common"):
@@ -513,17 +511,13 @@ def tolerance_table(config: ToleranceConfig, *,
                     variant: str | None = None, engine=None) -> list[dict]:
     """One record per leg (see :func:`record_fields`), SI values plus the edge units.
 
-    ``engine`` (default :func:`validation.montecarlo.engine.current`): on a Dask engine every
+    ``engine`` (default :func:`validation.compute.current`): on a Dask engine every
     (leg, family) search runs at once, its solves split into chunks of realizations on the
-    workers (:func:`validation.montecarlo.tasks.distributed_tolerance_table`); same records.
+    workers (:func:`distributed_tolerance_table`); same records.
     """
-    from validation.montecarlo import engine as engines
-
     config.validate()
-    eng = engine if engine is not None else engines.current()
+    eng = engine if engine is not None else current()
     if eng.distributed:
-        from validation.montecarlo.tasks import distributed_tolerance_table
-
         return distributed_tolerance_table(eng, config, progress=progress, variant=variant)
     n = int(config.realizations)
     z = standard_draws(config.seed, 0, n)
@@ -588,3 +582,135 @@ def _record(config, leg, freqs, results, required, ev) -> dict:
         for name, value in d.items():
             rec[f"{fam}_{name}"] = value
     return rec
+
+
+# --- on a Dask engine: the workers' tasks, and every search at once ---------------------------
+
+def _band_evaluator(params: dict, variant: str | None):
+    key = ("band", tuple(sorted((k, repr(v)) for k, v in params.items())), variant)
+    return cached(key, lambda: BandEvaluator(variant=variant, **params))
+
+
+def band_setup(params: dict, variant: str | None = None, ctx: dict | None = None) -> dict:
+    """σ_ideal per frequency and the slot counts of one leg's evaluator (on a worker)."""
+    ev = _band_evaluator(params, variant)
+    prepare_worker(ctx)
+    return {"sigma_ideal_m2": [float(s) for s in ev.sigma_ideal_m2],
+            "n_slots": {fam: int(ev._slot_scene(fam).n_slots) for fam in ("leg", "dihedral")},
+            "mitsuba_variant": str(ev.variant), "method": str(ev.method)}
+
+
+def band_losses(params: dict, family: str, sigma: float, z, variant: str | None = None,
+                ctx: dict | None = None):
+    """(n, n_freq) loss ratios of rows ``z`` at spread σ (:meth:`BandEvaluator.losses`)."""
+    ev = _band_evaluator(params, variant)
+    prepare_worker(ctx)
+    return ev.losses(family, sigma, z)
+
+
+class RemoteBandEvaluator:
+    """:class:`BandEvaluator`'s interface on an engine.
+
+    :meth:`losses` splits the rows into chunks (a multiple of the worker's slot count, so that
+    the realizations share slot scenes exactly as in one process) and maps them on the engine.
+    """
+
+    def __init__(self, engine, leg_m: float, freqs_hz, *, polarization: str = "VV",
+                 rays_per_wavelength: float = 10.0, max_bounces: int = 5,
+                 orders=(1, 2, 3, 4), leg_mode: str = "common", variant: str | None = None,
+                 chunk: int = 256, method: str = "auto"):
+        self.engine = engine
+        self.leg_m = float(leg_m)
+        self.freqs_hz = np.atleast_1d(np.asarray(freqs_hz, float))
+        self.params = {"leg_m": self.leg_m, "freqs_hz": [float(f) for f in self.freqs_hz],
+                       "polarization": polarization,
+                       "rays_per_wavelength": float(rays_per_wavelength),
+                       "max_bounces": int(max_bounces), "orders": [int(o) for o in orders],
+                       "leg_mode": leg_mode, "method": method}
+        self.variant = variant
+        self.ctx = engine.worker_context()
+        setup = engine.map(band_setup, [(self.params, variant, self.ctx)])[0]
+        self.sigma_ideal_m2 = np.asarray(setup["sigma_ideal_m2"])
+        self.n_slots = setup["n_slots"]
+        self.method = setup["method"]
+        self.chunk = int(chunk)
+        self.solved = 0
+        self.solve_seconds = 0.0
+
+    def _rows_per_task(self, family: str) -> int:
+        if family == "orientation":
+            return self.chunk
+        k = self.n_slots["leg" if family == "leg" else "dihedral"]
+        return max(k, (self.chunk // k) * k)
+
+    def losses(self, family: str, sigma: float, z):
+        t0 = time.perf_counter()
+        n = len(z)
+        if n == 0:
+            return np.empty((0, len(self.freqs_hz)))
+        step = self._rows_per_task(family)
+        items = [(self.params, family, float(sigma), np.asarray(z[a:a + step]), self.variant,
+                  self.ctx) for a in range(0, n, step)]
+        out = np.concatenate(self.engine.map(band_losses, items), axis=0)
+        self.solved += n
+        self.solve_seconds += time.perf_counter() - t0
+        return out
+
+
+def distributed_tolerance_table(engine, config, *, progress=None,
+                                variant: str | None = None) -> list[dict]:
+    """:func:`tolerance_table` with every search at once.
+
+    One client thread per (leg, family) search, each with its own
+    :class:`RemoteBandEvaluator` (its counters are its own); the searches' solves are chunks on
+    the engine's workers. The draws are the same ``standard_draws(seed, 0, n)``, and the chunks
+    share slot scenes as one process does, so the records equal the in-process ones (to the
+    solver's float round-off). ``seconds`` of a leg: the wall time until its last search ended.
+    Progress: one line, label ``"tolerance"``.
+    """
+    import copy
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    n = int(config.realizations)
+    z = standard_draws(config.seed, 0, n)
+    required = required_passes(n, config.confidence, config.conservative, config.cp_level)
+    freqs = config.frequencies_hz()
+    t0 = time.perf_counter()
+    base = {leg: RemoteBandEvaluator(engine, leg, freqs, polarization=config.polarization,
+                                     rays_per_wavelength=config.rays_per_wavelength,
+                                     max_bounces=config.max_bounces,
+                                     orders=config.order_list(), leg_mode=config.leg_mode,
+                                     variant=variant, method=config.method)
+            for leg in config.legs_m}
+    lock = threading.Lock()
+
+    def cb(k: int) -> None:
+        if progress is not None:
+            with lock:
+                progress("tolerance", k)
+
+    def one(leg, fam):
+        ev = copy.copy(base[leg])
+        ev.solved, ev.solve_seconds = 0, 0.0
+        r = search_family(ev, fam, z, config.threshold, required,
+                              confidence=config.confidence, cp_level=config.cp_level,
+                              rtol=config.rtol, verify=config.verify, progress=cb)
+        return r, time.perf_counter() - t0
+
+    jobs = [(leg, fam) for leg in config.legs_m for fam in config.families]
+    pool = ThreadPoolExecutor(max_workers=len(jobs))
+    try:
+        done = dict(zip(jobs, pool.map(lambda j: one(*j), jobs), strict=True))
+    except BaseException:  # Ctrl-C or a failed search: stop the others' chunks, do not wait
+        pool.shutdown(wait=False, cancel_futures=True)
+        engine.cancel_all()
+        raise
+    pool.shutdown()
+    records = []
+    for leg in config.legs_m:
+        results = {fam: done[(leg, fam)][0] for fam in config.families}
+        rec = _record(config, leg, freqs, results, required, base[leg])
+        rec["seconds"] = max(done[(leg, fam)][1] for fam in config.families)
+        records.append(rec)
+    return records

@@ -1,4 +1,5 @@
-"""The check suites; importing this package registers them (see validation.checks).
+"""The check suites; importing this package registers them (validation.checks.suite), and
+validation.suites.registry finds those of a profile and runs them.
 
 One module per family of checks. Add a module here and import it below.
 """

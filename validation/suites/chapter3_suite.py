@@ -139,18 +139,18 @@ def solve_chunk(cfg, factors: tuple[str, ...], start: int, stop: int,
     """Losses of realizations ``start .. stop-1``: {factor: (all orders, order 3)} arrays.
 
     A module-level function of plain parameters, so that a Dask worker can run it
-    (:mod:`validation.montecarlo.engine`): the worker builds (and caches) its own scenes.
+    (:mod:`validation.compute`): the worker builds (and caches) its own scenes.
     """
     from rcs_solver.campaign import solve_realizations
-    from validation.montecarlo import tasks
+    from validation.compute import cached, prepare_worker
     from validation.montecarlo.campaign import CampaignSolver, directions, sample
     from validation.montecarlo.losses import needs_mesh
 
-    solver = tasks._cached(("chapter3", cfg.fingerprint()), lambda: CampaignSolver(cfg))
-    tasks._prepare_worker(ctx)
+    solver = cached(("chapter3", cfg.fingerprint()), lambda: CampaignSolver(cfg))
+    prepare_worker(ctx)
     rx, tx = solver.channel
-    ideal_all, ideal_o3 = tasks._cached(("chapter3-ideal", cfg.fingerprint()),
-                                        lambda: _ideal_sigmas(solver, cfg.freq_hz))
+    ideal_all, ideal_o3 = cached(("chapter3-ideal", cfg.fingerprint()),
+                                 lambda: _ideal_sigmas(solver, cfg.freq_hz))
     pert = cfg.factors()
     n = stop - start
     res = {f: (np.full(n, np.nan), np.full(n, np.nan)) for f in factors}
@@ -185,11 +185,11 @@ def solve_campaign(config, factors=None) -> xr.Dataset:
     (:func:`validation.montecarlo.store.new_dataset`) with ``orders = "1,2,3,4"``; ``L_x_o3`` is
     |S of the order-3 bucket|² over the same of the perfect reflector at boresight — what
     ``run_campaign`` gives with ``orders="3"``. Nothing is written to disk. The chunks run on
-    the current campaign engine (:func:`validation.montecarlo.engine.current`: in-process unless
+    the current campaign engine (:func:`validation.compute.current`: in-process unless
     ``report --workers/--scheduler`` made a Dask engine current); every chunk draws its own
     realizations' streams, so the numbers do not depend on the engine.
     """
-    from validation.montecarlo import engine as engines
+    from validation import compute as engines
     from validation.montecarlo import store
     from validation.montecarlo.losses import DESCRIPTIONS
 
