@@ -91,7 +91,7 @@ LINE_REL_TOL = 1e-13
 AREA_REL_TOL = 1e-12
 #: Directions traced together (bounds the memory of the piece arrays).
 DIRECTION_BLOCK = 1 << 14
-#: The campaign workers' thread count (validation.montecarlo.engine.THREADS_ENV): when set, the
+#: The campaign workers' thread count (validation.compute.engine.THREADS_ENV): when set, the
 #: default number of threads here too (a single-threaded worker traces on one thread).
 THREADS_ENV = "CORNERCAL_DRJIT_THREADS"
 #: Fewest directions worth a thread of their own (numpy releases the GIL inside its array
