@@ -10,14 +10,21 @@ One run, on one machine, in this order:
 2. **The engine.** A real ``dask scheduler`` (127.0.0.1) and ``dask worker --nthreads 1``
    processes with ``CORNERCAL_DRJIT_THREADS=1``: the same Monte Carlo campaign (l = 0.1 m,
    independent σ_δ = 0.2°, 77 GHz, seed 1, ``--method`` rays by default, chunks of
-   ``--chunk-size``) on one worker, then on two (a second worker joins the same scheduler).
+   ``--chunk-size``) on one worker and on two, each on a fresh scheduler.
    Each configuration first runs a short warm-up campaign (each worker builds its scene and
    compiles its kernels once), then the timed one, into a fresh Zarr store, through
    :func:`validation.montecarlo.campaign.run_campaign` (the client is connected beforehand: the
    time is the campaign's, not Python's start-up). ``engine = T_1 / T_2``.
-3. **The measure:** ``engine / machine`` (goal ≥ 0.90), beside the machine figure measured again
-   after the campaigns (its drift is the run's noise).
-4. **Overhead per task**, two ways: Dask's task stream (``distributed.get_task_stream``) gives
+3. **The measure:** ``engine / machine`` (goal ≥ 0.90). The run is one bracketed round:
+   machine figure, 1 worker, 2 workers, 1 worker again, machine figure (each machine figure
+   itself alone, both, alone): ``T_1`` and the machine figure are means of their two brackets,
+   so a drift of the host's speed across the run (this VM's vCPUs are shared) shows in the
+   record instead of passing for scaling. Each configuration gets a fresh scheduler.
+4. **The workload's own figure** beside it: the same campaign (half the realizations) with no
+   Dask, in plain processes pinned to one CPU each, one alone, two at once, one alone
+   (``campaign_pair``): what two solver processes cost each other on this machine, which a
+   pure-Python loop does not show; ``engine_over_campaign_pair`` is the share of it Dask keeps.
+5. **Overhead per task**, two ways: Dask's task stream (``distributed.get_task_stream``) gives
    every chunk's compute interval on its worker, so ``(W × T − Σ compute) / n_tasks`` is what a
    task costs beyond its computation (scheduling, transfer, the client's store writes, idle
    ends); and 200 no-op tasks give the bare round trip.
@@ -48,19 +55,61 @@ def load() -> list[float]:
 
 
 def machine_figure(n_iter: int) -> dict:
-    """``2 × T_alone / T_both`` of a pure-Python loop of ``n_iter`` steps (own processes)."""
+    """``2 × T_alone / T_both`` of a pure-Python loop of ``n_iter`` steps (own processes); the
+    pair is bracketed by two runs alone (their mean is ``T_alone``), so that a drift of the
+    host's speed during the figure shows as the difference of the two."""
     cmd = [sys.executable, "-c", LOOP.format(n=n_iter)]
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True)
-    alone = time.perf_counter() - t0
+
+    def alone() -> float:
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        return time.perf_counter() - t0
+
+    first = alone()
     t0 = time.perf_counter()
     procs = [subprocess.Popen(cmd) for _ in range(2)]
     for p in procs:
         if p.wait() != 0:
             raise RuntimeError("the loop failed")
     both = time.perf_counter() - t0
-    return {"alone_s": round(alone, 3), "both_s": round(both, 3),
-            "speedup": round(2 * alone / both, 3)}
+    last = alone()
+    mean = 0.5 * (first + last)
+    return {"alone_s": [round(first, 3), round(last, 3)], "both_s": round(both, 3),
+            "speedup": round(2 * mean / both, 3)}
+
+
+def campaign_pair_figure(realizations: int, chunk_size: int, method: str) -> dict:
+    """The machine's figure for this workload: the same campaign code with no Dask, in plain
+    processes pinned to one CPU each (``taskset``; Dr.Jit then runs one thread): one alone,
+    then two at once, then one alone again; ``2 × mean(T_alone) / T_both``. Unlike the
+    pure-Python loop it includes what two solver processes cost each other (caches, memory
+    bandwidth of shared cores)."""
+    if shutil.which("taskset") is None:
+        return {"skipped": "no taskset on this machine"}
+    code = ("import sys, tempfile, time, pathlib\n"
+            "import numpy as np\n"
+            "from validation.montecarlo.campaign import CampaignConfig, run_campaign\n"
+            f"cfg = CampaignConfig(realizations={realizations}, seed=1, leg_m=0.1, "
+            f"freq_hz=77e9, sigma_dihedral_rad=np.radians(0.2), chunk_size={chunk_size}, "
+            f"method={method!r}).validate()\n"
+            "out = pathlib.Path(tempfile.mkdtemp()) / 'c.nc'\n"
+            "run_campaign(cfg, out)\n")
+    warm = code.replace(f"realizations={realizations}", f"realizations={chunk_size}")
+
+    def run(cpus: list[int], src: str) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen(["taskset", "-c", str(c), sys.executable, "-c", src])
+                 for c in cpus]
+        for p in procs:
+            if p.wait() != 0:
+                raise RuntimeError("the pinned campaign failed")
+        return time.perf_counter() - t0
+
+    run([0], warm)  # the first start of a solver process (kernel cache) is not timed
+    first, both, last = run([0], code), run([0, 1], code), run([1], code)
+    mean = 0.5 * (first + last)
+    return {"alone_s": [round(first, 3), round(last, 3)], "both_s": round(both, 3),
+            "speedup": round(2 * mean / both, 3)}
 
 
 class Cluster:
@@ -121,7 +170,7 @@ def noop_round_trip(client, n: int = 200) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--realizations", type=int, default=2048)
+    ap.add_argument("--realizations", type=int, default=4096)
     ap.add_argument("--chunk-size", type=int, default=128)
     ap.add_argument("--method", choices=("rays", "beams"), default="rays")
     ap.add_argument("--loop", type=int, default=30_000_000,
@@ -141,43 +190,61 @@ def main() -> None:
     record: dict = {"realizations": args.realizations, "chunk_size": args.chunk_size,
                     "method": args.method, "drjit_threads_per_worker": 1,
                     "cpus": os.cpu_count(), "load_before": load()}
-    record["machine_before"] = machine_figure(args.loop)
-    tmp = Path(tempfile.mkdtemp(prefix="bench_scaling."))
-    cluster = Cluster(tmp)
-    runs = {}
-    try:
-        from distributed import Client
+    from distributed import Client
 
-        with Client(scheduler_file=str(cluster.file), timeout="60s",
-                    set_as_default=False) as boot:
-            cluster.add_worker(boot)
+    def on_cluster(workers: int, name: str, tmp: Path) -> dict:
+        """A fresh scheduler with ``workers`` single-threaded workers: a warm-up campaign
+        (scenes built, kernels compiled), then the timed one; the cluster is stopped after."""
+        folder = tmp / name
+        folder.mkdir()
+        cluster = Cluster(folder)
+        try:
+            with Client(scheduler_file=str(cluster.file), timeout="60s",
+                        set_as_default=False) as boot:
+                for _ in range(workers):
+                    cluster.add_worker(boot)
             eng = remote_engine(str(cluster.file))
             try:
-                for w in (1, 2):
-                    if w == 2:
-                        cluster.add_worker(eng.client)
-                    campaign(eng, config(2 * w * args.chunk_size, seed=99), tmp / f"warm{w}.zarr")
-                    r = campaign(eng, config(args.realizations), tmp / f"w{w}.zarr")
-                    r["overhead_per_task_s"] = (w * r["wall_s"] - r["compute_s"]) / r["tasks"]
-                    r["noop_round_trip_s"] = noop_round_trip(eng.client)
-                    r["load_after"] = load()
-                    runs[f"workers_{w}"] = {k: (round(v, 4) if isinstance(v, float) else v)
-                                            for k, v in r.items()}
+                campaign(eng, config(2 * workers * args.chunk_size, seed=99), folder / "warm.zarr")
+                r = campaign(eng, config(args.realizations), folder / "run.zarr")
+                r["overhead_per_task_s"] = (workers * r["wall_s"] - r["compute_s"]) / r["tasks"]
+                r["noop_round_trip_s"] = noop_round_trip(eng.client)
             finally:
                 eng.close()
-        a, b = store.load(tmp / "w1.zarr"), store.load(tmp / "w2.zarr")
-        record["max_rel_diff_1_vs_2_workers"] = max(
-            float(np.max(np.abs(b[f].values / a[f].values - 1)))
-            for f in a.attrs["loss_factors"].split(","))
+        finally:
+            cluster.stop()
+        r["load_after"] = load()
+        r["store"] = str(folder / "run.zarr")
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()}
+
+    # one bracketed round: machine, 1 worker, 2 workers, 1 worker, machine; the 1-worker time
+    # is the mean of its two runs, the machine figure the mean of the two figures
+    tmp = Path(tempfile.mkdtemp(prefix="bench_scaling."))
+    try:
+        record["machine_before"] = machine_figure(args.loop)
+        runs = {"workers_1_a": on_cluster(1, "w1a", tmp), "workers_2": on_cluster(2, "w2", tmp),
+                "workers_1_b": on_cluster(1, "w1b", tmp)}
+        record["machine_after"] = machine_figure(args.loop)
+        record["campaign_pair"] = campaign_pair_figure(args.realizations // 2,
+                                                       args.chunk_size, args.method)
+        ref = store.load(runs["workers_1_a"]["store"])
+        record["max_rel_diff_vs_first_run"] = {
+            k: max(float(np.max(np.abs(store.load(r["store"])[f].values / ref[f].values - 1)))
+                   for f in ref.attrs["loss_factors"].split(","))
+            for k, r in runs.items() if k != "workers_1_a"}
     finally:
-        cluster.stop()
         shutil.rmtree(tmp, ignore_errors=True)
-    record["machine_after"] = machine_figure(args.loop)
-    engine = runs["workers_1"]["wall_s"] / runs["workers_2"]["wall_s"]
+    for r in runs.values():
+        r.pop("store")
+    t1 = 0.5 * (runs["workers_1_a"]["wall_s"] + runs["workers_1_b"]["wall_s"])
+    engine = t1 / runs["workers_2"]["wall_s"]
     machine = 0.5 * (record["machine_before"]["speedup"] + record["machine_after"]["speedup"])
-    record.update(runs=runs, engine_speedup=round(engine, 3),
+    record.update(runs=runs, workers_1_mean_s=round(t1, 3), engine_speedup=round(engine, 3),
                   machine_speedup=round(machine, 3),
                   engine_over_machine=round(engine / machine, 3), load_after=load())
+    pair = record["campaign_pair"].get("speedup")
+    if pair:
+        record["engine_over_campaign_pair"] = round(engine / pair, 3)
     text = json.dumps(record, indent=2)
     print(text)
     if args.out is not None:

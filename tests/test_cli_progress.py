@@ -111,3 +111,26 @@ def test_estimates_say_about():
     assert progress.count(5.06e6) == "5.1 M"
     assert math.isclose(progress.beams_seconds(100, 5) * progress.usable_cores(),
                         100 * 5 * progress.BEAM_S_PER_DIRECTION_BOUNCE)
+
+
+def test_verify_shows_its_engine_estimate_and_a_bar_over_part_and_reference(tmp_path, capsys):
+    """``verify``'s solves: one estimate line naming the engine that takes the part, then a bar
+    over the part's and the perfect reference's directions (the window's offsets, each),
+    on stderr; the record is the same as without a reporter."""
+    from geometry.fast_mesh import trihedral_mesh
+    from geometry.io import write_mesh
+    from reports.commands import verify_cmd
+
+    part = tmp_path / "perfect.stl"
+    write_mesh(trihedral_mesh((0.1,) * 3), part)
+    args = (part, "m", 0.1, (77e9, 77e9), 1.0, 2.0, 1, 8.0)
+    quiet = verify_cmd.verify_part(*args, advice_limits="laws")
+    capsys.readouterr()
+    shown = verify_cmd.verify_part(*args, advice_limits="laws",
+                                   reporter=progress.Reporter(quiet=False))
+    err = capsys.readouterr().err
+    n = 2 * len(verify_cmd.window_offsets(2.0))
+    assert re.search(r"verify: \d+ directions × 1 frequencies, part and perfect reference "
+                     r"\(beams\): (about|under)", err), err
+    assert f"{n}/{n}" in err, err
+    assert shown["worst_loss_db"] == quiet["worst_loss_db"]

@@ -370,6 +370,7 @@ def test_tolerance_and_pattern_on_the_cluster_equal_in_process(cluster, tmp_path
     assert pat(*grid, "--out", tmp_path / "a.nc")[0] == 0
     code, _, err = pat(*grid, "--out", tmp_path / "b.nc", "--scheduler", cluster.file)
     assert code == 0, err
+    assert "874/874" in err  # the bar over the blocks' directions ends at 19 θ × 46 φ (stderr)
     pa, pb = read_netcdf(tmp_path / "a.nc"), read_netcdf(tmp_path / "b.nc")
     assert pb.sizes == pa.sizes
     np.testing.assert_array_equal(pb["theta"].values, pa["theta"].values)

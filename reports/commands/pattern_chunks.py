@@ -67,8 +67,10 @@ def pattern_block(options: dict, theta_deg: str, ctx: dict | None = None):
     return rcs_cmd._solve(**{**options, "theta_deg": theta_deg})
 
 
-def solve_pattern(engine, options: dict):
-    """The pattern of ``options`` (the keyword arguments of ``rcs_cmd._solve``) on ``engine``."""
+def solve_pattern(engine, options: dict, reporter=None):
+    """The pattern of ``options`` (the keyword arguments of ``rcs_cmd._solve``) on ``engine``;
+    ``reporter`` (:class:`reports.commands.progress.Reporter`, None: silent) shows a bar over
+    the directions as blocks finish."""
     import xarray as xr
 
     from reports.commands.rcs_cmd import parse_values
@@ -78,7 +80,14 @@ def solve_pattern(engine, options: dict):
     rows = max(1, DIRECTIONS_PER_TASK // max(1, n_phi))
     ctx = engine.worker_context()
     items = [(options, _theta_text(theta[a:a + rows]), ctx) for a in range(0, len(theta), rows)]
-    parts = engine.map(pattern_block, items)
+    from reports.commands.progress import Reporter
+
+    reporter = reporter if reporter is not None else Reporter(quiet=True)
+    parts: list = [None] * len(items)
+    with reporter.bar(len(theta) * n_phi, "pattern", "dir") as bar:
+        for i, part in engine.map_unordered(pattern_block, items):
+            parts[i] = part
+            bar.update(part.sizes["theta"] * n_phi)
     if len(parts) == 1:
         return parts[0]
     ds = xr.concat(parts, dim="theta", data_vars="minimal", coords="minimal",

@@ -572,7 +572,7 @@ def pattern(
         check_options(options)  # bad input: here, before any cluster
         options["method"] = resolved_method(options)  # one engine for every block
         with engine_for(workers, scheduler, variant=variant) as eng:
-            ds = solve_pattern(eng, options)
+            ds = solve_pattern(eng, options, reporter)
     with atomic_path(out) as tmp:
         write_netcdf(ds, tmp)
     reporter.line(f"wrote {out} ({ds.sizes['freq']} freq x {ds.sizes['theta']} theta x "

@@ -99,7 +99,7 @@ def _directions(frame, offsets):
     return np.array(th), np.array(ph)
 
 
-def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays"):
+def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays", progress=None):
     """σ_VV (n_dir, n_freq), m², at the direction pairs ``(theta[i], phi[i])`` over all
     frequencies, by the engine ``method`` ("rays" or "beams", already resolved): beams trace
     every pair in one call, rays one direction at a time (their grid is θ × φ)."""
@@ -112,11 +112,15 @@ def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays"):
     if method == "beams":
         _, s, _ = solve_beams_pairs(np.asarray(mesh.vertices), np.asarray(mesh.faces), freqs,
                                     theta, phi)
+        if progress is not None:
+            progress(len(theta))
         return np.abs(s[:, :, 0, 0]) ** 2
     out = np.empty((len(theta), len(freqs)))
     for i, (t, p) in enumerate(zip(theta, phi, strict=True)):
         sol = solve_method(mesh, freqs, [t], [p], method=method, rays_per_wavelength=rpw)
         out[i] = np.abs(total_amplitude(sol.s_order, sol.orders)[:, 0, 0, 0, 0]) ** 2
+        if progress is not None:
+            progress(1)
     return out
 
 
@@ -376,8 +380,10 @@ def part_kind(measured: dict, target: str | None) -> str:
 def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget_db: float,
                 window_deg: float, band_points: int = 3, rays_per_wavelength: float = 10.0,
                 target: str | None = None, drawing: dict | None = None,
-                advice_limits: str = "table", method: str = "auto") -> dict:
-    """Measure, solve, compare: the sign-off record (SI inside, report units in the record)."""
+                advice_limits: str = "table", method: str = "auto", reporter=None) -> dict:
+    """Measure, solve, compare: the sign-off record (SI inside, report units in the record).
+    ``reporter`` (:class:`reports.commands.progress.Reporter`; None: silent): the estimate
+    line, once the part is read and its engine known, and a bar over the directions."""
     import numpy as np
 
     from geometry.fast_mesh import trihedral_mesh
@@ -399,10 +405,26 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
     # the engine that takes the part (auto: beams for flat plates, rays for a bowed or rough
     # one) solves the perfect reference too, so that the loss has no engine difference in it
     engine, _ = resolve_method(mesh, method)
-    sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength, engine)
+    from reports.commands.progress import Reporter, beams_seconds, rays_seconds
+
+    rep = reporter if reporter is not None else Reporter(quiet=True)
+    n_dir = len(th_p) + len(th_0)
+    if engine == "beams":
+        seconds = beams_seconds(n_dir, 5) * len(freqs)
+    else:  # rays: the ray tubes over the part's bounding disc at the top of the band
+        from rcs_solver.api import C0_M_PER_S
+        from rcs_solver.scene import bounding_sphere
+
+        radius = bounding_sphere(np.asarray(mesh.vertices, float))[1]
+        spacing = C0_M_PER_S / float(freqs.max()) / rays_per_wavelength
+        seconds = rays_seconds(n_dir * math.pi * radius ** 2 / spacing ** 2)
+    rep.estimate(f"verify: {len(th_p)} directions × {len(freqs)} frequencies, part and perfect "
+                 f"reference ({engine})", seconds)
     square = kind == "square-trihedral"
-    sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3, square=square), freqs, th_0, ph_0,
-                          rays_per_wavelength, engine)
+    with rep.bar(n_dir, "verify", "dir") as bar:
+        sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength, engine, bar.update)
+        sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3, square=square), freqs, th_0, ph_0,
+                              rays_per_wavelength, engine, bar.update)
     loss = sig_part / sig_ref
     worst = float(loss.min())
     worst_db = 10 * math.log10(max(worst, 1e-30))
@@ -587,20 +609,16 @@ def verify(
         check_out_dir(report, "--report")
     import sys
 
-    from reports.commands.progress import Reporter, beams_seconds
+    from reports.commands.progress import Reporter
 
     reporter = Reporter(quiet)
     _QUIET["on"] = reporter.quiet
-    n_dir = len(window_offsets(window_deg))
-    # on a terminal only: the part is read and checked inside verify_part, and a bad part's
-    # error must stay the one line of a CI log
+    # the estimate and the bar on a terminal only: in a CI log a bad part's error, or a
+    # failure inside, stays the one line on stderr
     shown = reporter if sys.stderr.isatty() else Reporter(quiet=True)
-    shown.estimate(f"verify: {n_dir} directions × {band_points} frequencies, part and "
-                   "perfect reference (beams; rays for curved plates take longer; an "
-                   "uncached advice limit adds minutes)",
-                   2 * beams_seconds(n_dir, 5) * band_points + 1.0)
     record = verify_part(mesh, unit, leg, band_hz, loss_budget_db, window_deg, band_points,
-                         rays_per_wavelength, target, drawing, advice_limits, method)
+                         rays_per_wavelength, target, drawing, advice_limits, method,
+                         reporter=shown)
     if report is not None:
         write_report(record, report)
         reporter.line(f"wrote {report}/index.html")

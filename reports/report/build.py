@@ -82,12 +82,21 @@ class Progress:
 
         self._console = Console(stderr=True)
         if self._console.is_terminal:
-            from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
             from rich.progress import Progress as RichProgress
 
+            # elapsed and remaining (rich's estimate from the items done so far: suites differ
+            # in length, so it is rough until a few are done)
             self._bar = RichProgress(TextColumn("[bold]{task.fields[phase]}"), BarColumn(),
                                      MofNCompleteColumn(), TextColumn("{task.description}"),
-                                     TimeElapsedColumn(), console=self._console, transient=True)
+                                     TimeElapsedColumn(), TimeRemainingColumn(),
+                                     console=self._console, transient=True)
             self._bar.start()
 
     def phase(self, name: str, total: int) -> None:
