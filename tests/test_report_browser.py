@@ -360,6 +360,7 @@ def first_screen(binary: str, html: Path, png: Path) -> dict:
         browser.drain(0.3)
         probe = """const ids = IDS; JSON.stringify({
             viewport: [window.innerWidth, window.innerHeight], scroll: window.scrollY,
+            page_width: document.documentElement.scrollWidth,
             boxes: Object.fromEntries(ids.map(id => {
                 const e = document.getElementById(id);
                 if (!e) return [id, null];
@@ -385,6 +386,8 @@ def first_screen(binary: str, html: Path, png: Path) -> dict:
 def assert_headline_above_the_fold(page: dict, png: Path) -> None:
     width, height = FIRST_SCREEN
     assert page["viewport"] == [width, height] and page["scroll"] == 0
+    # nothing on the page is wider than the window (no sideways scrolling at 1400 px)
+    assert page["page_width"] <= width, f"the page is {page['page_width']} px wide ({png})"
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for name in HEADLINE_IDS:
         box = page["boxes"][name]
