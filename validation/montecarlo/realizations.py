@@ -54,6 +54,17 @@ MAX_SIGMA_LEG_FRACTION = 0.03  # σ_l <= 3 % of the leg: realizations stay withi
 DRAWS_PER_REALIZATION = 9
 
 
+def check_count_and_seed(realizations, seed) -> None:
+    """Refuse (:class:`InputError` naming the CLI option) a realization count outside
+    [1, :data:`MAX_REALIZATIONS`] or a seed that is not a whole number ≥ 0."""
+    n = realizations
+    if isinstance(n, bool) or int(n) != n or not 1 <= int(n) <= MAX_REALIZATIONS:
+        raise InputError("--realizations", f"must be a whole number in [1, "
+                         f"{MAX_REALIZATIONS}]", n)
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise InputError("--seed", "must be a whole number >= 0", seed)
+
+
 def _vehicle_range() -> tuple[float, float]:
     from geometry.highway import configuration
 
@@ -97,12 +108,7 @@ class CampaignConfig:
 
     def validate(self) -> CampaignConfig:
         """Raise :class:`InputError` (named after the CLI option) for any bad parameter."""
-        n = self.realizations
-        if isinstance(n, bool) or int(n) != n or not 1 <= int(n) <= MAX_REALIZATIONS:
-            raise InputError("--realizations", f"must be a whole number in [1, "
-                             f"{MAX_REALIZATIONS}]", n)
-        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
-            raise InputError("--seed", "must be a whole number >= 0", self.seed)
+        check_count_and_seed(self.realizations, self.seed)
         if not (math.isfinite(self.leg_m) and 0.005 <= self.leg_m <= 2.0):
             raise InputError("--leg", "must be within [0.005, 2] m", self.leg_m)
         if not (math.isfinite(self.freq_hz) and 1e9 <= self.freq_hz <= 1e12):

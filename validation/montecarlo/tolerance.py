@@ -72,10 +72,10 @@ from geometry.frame import BORESIGHT_PHI_RAD, BORESIGHT_THETA_RAD
 from validation.compute import cached, current, prepare_worker
 from validation.montecarlo import defect_limits
 from validation.montecarlo.realizations import (
-    MAX_REALIZATIONS,
     MAX_SIGMA_DIHEDRAL_RAD,
     MAX_SIGMA_LEG_FRACTION,
     MAX_SIGMA_THETA_RAD,
+    check_count_and_seed,
     standard_draws,
 )
 
@@ -131,12 +131,7 @@ class ToleranceConfig:
         c = self.confidence
         if not (math.isfinite(c) and 0 < c < 1):
             raise InputError("--confidence", "must be a probability in (0, 1)", c)
-        n = self.realizations
-        if isinstance(n, bool) or int(n) != n or not 1 <= int(n) <= MAX_REALIZATIONS:
-            raise InputError("--realizations", f"must be a whole number in [1, "
-                             f"{MAX_REALIZATIONS}]", n)
-        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
-            raise InputError("--seed", "must be a whole number >= 0", self.seed)
+        check_count_and_seed(self.realizations, self.seed)
         if int(self.band_points) != self.band_points or not 1 <= self.band_points <= 64:
             raise InputError("--band-points", "must be a whole number in [1, 64]",
                              self.band_points)
@@ -158,7 +153,8 @@ class ToleranceConfig:
         from rcs_solver.api import validate_method
 
         validate_method(self.method)
-        required_passes(int(n), c, self.conservative, self.cp_level)  # enough realizations?
+        # enough realizations to prove the confidence?
+        required_passes(int(self.realizations), c, self.conservative, self.cp_level)
         return self
 
     def order_list(self) -> list[int]:
