@@ -401,6 +401,11 @@ def _boresight_rows(parts: list[Part]) -> list[dict]:
     return rows
 
 
+def _rows(ds) -> list[dict]:
+    """The rows of a table dataset (dimension ``row``), each a dict of its variables."""
+    return [{v: ds[v].values[k] for v in ds.data_vars} for k in range(ds.sizes.get("row", 0))]
+
+
 def _tolerance_rows(parts: list[Part]) -> dict:
     """The tolerance verdicts: the drawing-units limits and the ISO 2768 classes of the defects
     suite (full profile), as the headline's short lists."""
@@ -409,8 +414,7 @@ def _tolerance_rows(parts: list[Part]) -> dict:
         limits = p.datasets.get("defects_tolerance")
         if limits is not None:
             out["caption"] = figs.caption_of(limits)
-            for k in range(limits.sizes.get("row", 0)):
-                r = {v: limits[v].values[k] for v in limits.data_vars}
+            for r in _rows(limits):
                 out["limits"].append({"defect": str(r.get("defect", "")),
                                       "statistic": str(r.get("statistic", "")),
                                       "limit": _cell(r.get("limit", "")),
@@ -418,8 +422,7 @@ def _tolerance_rows(parts: list[Part]) -> dict:
                                       "worst_loss_db": _cell(r.get("worst_loss_db", ""))})
         classes = p.datasets.get("defects_tolerance_classes")
         if classes is not None:
-            for k in range(classes.sizes.get("row", 0)):
-                r = {v: classes[v].values[k] for v in classes.data_vars}
+            for r in _rows(classes):
                 out["classes"].append({"standard": str(r.get("standard", "")),
                                        "cls": str(r.get("class", "")),
                                        "quantity": str(r.get("quantity", "")),
