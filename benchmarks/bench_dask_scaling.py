@@ -15,11 +15,13 @@ One run, on one machine, in this order:
    compiles its kernels once), then the timed one, into a fresh Zarr store, through
    :func:`validation.montecarlo.campaign.run_campaign` (the client is connected beforehand: the
    time is the campaign's, not Python's start-up). ``engine = T_1 / T_2``.
-3. **The measure:** ``engine / machine`` (goal ≥ 0.90). The run is one bracketed round:
-   machine figure, 1 worker, 2 workers, 1 worker again, machine figure (each machine figure
-   itself alone, both, alone): ``T_1`` and the machine figure are means of their two brackets,
-   so a drift of the host's speed across the run (this VM's vCPUs are shared) shows in the
-   record instead of passing for scaling. Each configuration gets a fresh scheduler.
+3. **The measure:** ``engine / machine`` (goal ≥ 0.90). The run is ``--rounds`` rounds of
+   1 worker and 2 workers in alternating order (1, 2, then 2, 1, ...), each configuration on
+   a fresh scheduler, with a machine figure before every round and after the last (each
+   itself alone, both, alone). ``engine = ΣT_1 / ΣT_2`` and the machine figure is the mean, so
+   a drift of the host's speed (this VM's vCPUs are shared) that is linear over two rounds
+   cancels, and the per-round figures in the record show how large it was.
+   ``two_worker_efficiency`` = (Σ compute / 2) / T_2 is what Dask itself keeps of the work.
 4. **The workload's own figure** beside it: the same campaign (half the realizations) with no
    Dask, in plain processes pinned to one CPU each, one alone, two at once, one alone
    (``campaign_pair``): what two solver processes cost each other on this machine, which a
@@ -175,6 +177,8 @@ def main() -> None:
     ap.add_argument("--method", choices=("rays", "beams"), default="rays")
     ap.add_argument("--loop", type=int, default=30_000_000,
                     help="steps of the pure-Python loop (about 2-3 s alone here)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="rounds of 1 and 2 workers, in alternating order")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
 
@@ -217,31 +221,46 @@ def main() -> None:
         r["store"] = str(folder / "run.zarr")
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()}
 
-    # one bracketed round: machine, 1 worker, 2 workers, 1 worker, machine; the 1-worker time
-    # is the mean of its two runs, the machine figure the mean of the two figures
+    # rounds of 1 worker / 2 workers in alternating order (1,2 then 2,1 ...), so that a drift
+    # of the host's speed that is linear over a pair of rounds cancels; a machine figure before
+    # every round and after the last
     tmp = Path(tempfile.mkdtemp(prefix="bench_scaling."))
+    rounds: list[dict] = []
     try:
-        record["machine_before"] = machine_figure(args.loop)
-        runs = {"workers_1_a": on_cluster(1, "w1a", tmp), "workers_2": on_cluster(2, "w2", tmp),
-                "workers_1_b": on_cluster(1, "w1b", tmp)}
-        record["machine_after"] = machine_figure(args.loop)
+        machines = [machine_figure(args.loop)]
+        for k in range(args.rounds):
+            order = (1, 2) if k % 2 == 0 else (2, 1)
+            rnd = {f"workers_{w}": on_cluster(w, f"r{k}w{w}", tmp) for w in order}
+            machines.append(machine_figure(args.loop))
+            rnd["machine_speedup"] = round(0.5 * (machines[-2]["speedup"]
+                                                  + machines[-1]["speedup"]), 3)
+            rnd["engine_speedup"] = round(rnd["workers_1"]["wall_s"]
+                                          / rnd["workers_2"]["wall_s"], 3)
+            rounds.append(rnd)
+        record["machine_figures"] = machines
         record["campaign_pair"] = campaign_pair_figure(args.realizations // 2,
                                                        args.chunk_size, args.method)
-        ref = store.load(runs["workers_1_a"]["store"])
-        record["max_rel_diff_vs_first_run"] = {
-            k: max(float(np.max(np.abs(store.load(r["store"])[f].values / ref[f].values - 1)))
-                   for f in ref.attrs["loss_factors"].split(","))
-            for k, r in runs.items() if k != "workers_1_a"}
+        ref = store.load(rounds[0]["workers_1"]["store"])
+        record["max_rel_diff_vs_first_run"] = max(
+            float(np.max(np.abs(store.load(r[w]["store"])[f].values / ref[f].values - 1)))
+            for r in rounds for w in ("workers_1", "workers_2")
+            for f in ref.attrs["loss_factors"].split(","))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    for r in runs.values():
-        r.pop("store")
-    t1 = 0.5 * (runs["workers_1_a"]["wall_s"] + runs["workers_1_b"]["wall_s"])
-    engine = t1 / runs["workers_2"]["wall_s"]
-    machine = 0.5 * (record["machine_before"]["speedup"] + record["machine_after"]["speedup"])
-    record.update(runs=runs, workers_1_mean_s=round(t1, 3), engine_speedup=round(engine, 3),
-                  machine_speedup=round(machine, 3),
-                  engine_over_machine=round(engine / machine, 3), load_after=load())
+    for r in rounds:
+        for w in ("workers_1", "workers_2"):
+            r[w].pop("store")
+    t1 = sum(r["workers_1"]["wall_s"] for r in rounds)
+    t2 = sum(r["workers_2"]["wall_s"] for r in rounds)
+    engine = t1 / t2
+    machine = float(np.mean([m["speedup"] for m in machines]))
+    compute2 = sum(r["workers_2"]["compute_s"] for r in rounds)
+    record.update(rounds=rounds, workers_1_total_s=round(t1, 3), workers_2_total_s=round(t2, 3),
+                  engine_speedup=round(engine, 3), machine_speedup=round(machine, 3),
+                  engine_over_machine=round(engine / machine, 3),
+                  # the 2-worker wall against half its chunks' compute: what Dask (scheduler,
+                  # client, transfers, idle ends) costs on top of the work itself
+                  two_worker_efficiency=round(compute2 / 2 / t2, 3), load_after=load())
     pair = record["campaign_pair"].get("speedup")
     if pair:
         record["engine_over_campaign_pair"] = round(engine / pair, 3)
