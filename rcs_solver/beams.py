@@ -61,7 +61,7 @@ from rcs_solver.api import (
     validate_settings,
 )
 from rcs_solver.beams_clip import clip, pad, signed_area, subtract
-from rcs_solver.beams_faces import PlanarParts, check_part_count, planar_parts
+from rcs_solver.beams_faces import PlanarParts, check_part_count, coplanar, planar_parts
 from rcs_solver.beams_po import polarization_factors, polygon_phase_integral
 from rcs_solver.grid import radar_basis
 from rcs_solver.radiation import N_BUCKETS, order_bucket
@@ -178,12 +178,8 @@ class PartsRows:
 def same_plane(parts: PlanarParts) -> np.ndarray:
     """(P, P) bool: the two parts lie in one plane (same face, or coplanar to the tolerances
     :data:`PARALLEL_TOL`, :data:`DEPTH_REL_TOL`)."""
-    cos = parts.normal @ parts.normal.T
-    sign = np.where(cos < 0, -1.0, 1.0)
-    parallel = np.abs(cos) > 1.0 - PARALLEL_TOL
-    close = np.abs(parts.offset_m[:, None] - sign * parts.offset_m[None, :]) \
-        <= DEPTH_REL_TOL * parts.size_m
-    return (parts.face[:, None] == parts.face[None, :]) | (parallel & close)
+    return (parts.face[:, None] == parts.face[None, :]) | \
+        coplanar(parts, DEPTH_REL_TOL * parts.size_m, PARALLEL_TOL)
 
 
 def topology(parts: PlanarParts) -> tuple:

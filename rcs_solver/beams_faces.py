@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from geometry.errors import InputError
+from rcs_solver.beams_clip import clip, signed_area
 
 #: Coplanarity and vertex-merge tolerance, relative to the mesh's bounding-box size.
 PLANE_REL_TOL = 1e-9
@@ -236,46 +237,39 @@ def crossing_pairs(parts: PlanarParts) -> list[tuple[int, int]]:
 OVERLAP_AREA_REL_TOL = 1e-9
 
 
-def _convex_intersection(poly: np.ndarray, alpha: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-    """``poly`` (K, 2) ∩ {α_i·y + γ_i ≥ 0 for every i} (Sutherland–Hodgman, convex)."""
-    out = poly
-    for a, g in zip(alpha, gamma, strict=True):
-        if len(out) == 0:
-            break
-        s = out @ a + g
-        nxt, s_nxt = np.roll(out, -1, axis=0), np.roll(s, -1)
-        keep = []
-        for y, sy, y2, sy2 in zip(out, s, nxt, s_nxt, strict=True):
-            if sy >= 0:
-                keep.append(y)
-            if (sy >= 0) != (sy2 >= 0):
-                keep.append(y + (y2 - y) * (sy / (sy - sy2)))
-        out = np.array(keep).reshape(-1, 2)
-    return out
+def coplanar(parts: PlanarParts, depth_tol_m: float, parallel_tol: float = 1e-12) -> np.ndarray:
+    """(P, P) bool: the parts' planes are parallel to ``parallel_tol`` (1 − |cos| of the
+    normals, either sense) and within ``depth_tol_m`` of each other."""
+    cos = parts.normal @ parts.normal.T
+    sign = np.where(cos < 0, -1.0, 1.0)
+    return (np.abs(cos) > 1.0 - parallel_tol) & \
+        (np.abs(parts.offset_m[:, None] - sign * parts.offset_m[None, :]) <= depth_tol_m)
 
 
 def coplanar_overlaps(parts: PlanarParts) -> list[tuple[int, int]]:
     """(a, b) pairs of parts of different faces in one plane whose areas overlap, as the
     coincident outer faces of boxes that interpenetrate do (a floor box's bottom and the wall
     boxes' bottoms at the same depth). The beam tracer would radiate that area twice (no part
-    shadows a coplanar one), so :func:`part_refusal` refuses it; rays hit one triangle."""
+    shadows a coplanar one), so :func:`part_refusal` refuses it; rays hit one triangle.
+    One plane to :data:`CROSSING_REL_TOL` × size (an STL's float32 vertices), the overlap
+    clipped by :func:`rcs_solver.beams_clip.clip`."""
     tol = CROSSING_REL_TOL * parts.size_m
-    cos = parts.normal @ parts.normal.T
-    sign = np.where(cos < 0, -1.0, 1.0)
-    coplanar = (np.abs(cos) > 1.0 - 1e-12) & \
-        (np.abs(parts.offset_m[:, None] - sign * parts.offset_m[None, :]) <= tol)
+    area_tol = OVERLAP_AREA_REL_TOL * parts.size_m ** 2
     out = []
-    for a, b in zip(*np.nonzero(np.triu(coplanar, 1)), strict=True):
+    for a, b in zip(*np.nonzero(np.triu(coplanar(parts, tol), 1)), strict=True):
         if parts.face[a] == parts.face[b]:
             continue  # the convex parts of one face are disjoint by construction
         # part a's edge half-planes in b's plane coordinates: y_a = R y_b + t
         r = parts.basis[a].T @ parts.basis[b]
         t = parts.basis[a].T @ (parts.origin_m[b] - parts.origin_m[a])
-        alpha = parts.edge_alpha[a] @ r
-        gamma = parts.edge_alpha[a] @ t + parts.edge_gamma[a] - tol
-        common = _convex_intersection(parts.polygons[b], alpha, gamma)
-        if len(common) >= 3 and abs(polygon_area(common)) > OVERLAP_AREA_REL_TOL * \
-                parts.size_m ** 2:
+        common = parts.polygons[b][None]
+        for alpha, gamma in zip(parts.edge_alpha[a] @ r,
+                                parts.edge_alpha[a] @ t + parts.edge_gamma[a] - tol,
+                                strict=True):
+            common, _ = clip(common, alpha[None], np.array([gamma]), area_tol)
+            if len(common) == 0:
+                break
+        if len(common) and abs(signed_area(common)[0]) > area_tol:
             out.append((int(a), int(b)))
     return out
 

@@ -54,10 +54,11 @@ QuietOpt = Annotated[bool, typer.Option("--quiet", help=QUIET_HELP)]
 
 
 def usable_cores() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+    """The CPUs this process may use (:func:`rcs_solver.variant.usable_cpu_count`; imported
+    here, not at the top, so that ``--help`` does not load the solver package)."""
+    from rcs_solver.variant import usable_cpu_count
+
+    return usable_cpu_count()
 
 
 def show_from_s() -> float:
