@@ -936,16 +936,11 @@ def render(ds, path: Path) -> FigureResult:
 
 def read_dataset(path: Path):
     """A dataset of the report's ``data/*.nc`` as the suite made it (complex variables joined
-    from their ``_real``/``_imag`` halves): what :func:`draw` was given."""
-    import xarray as xr
+    from their ``_real``/``_imag`` halves by :func:`rcs_solver.dataset.read_netcdf`, the
+    reader of that layout): what :func:`draw` was given."""
+    from rcs_solver.dataset import read_netcdf
 
-    ds = xr.load_dataset(path)
-    for name in [v for v in ds.data_vars if v.endswith("_real")]:
-        base = name[:-5]
-        if base + "_imag" in ds.data_vars:
-            ds[base] = (ds[name] + 1j * ds[base + "_imag"]).assign_attrs(ds[name].attrs)
-            ds = ds.drop_vars([name, base + "_imag"])
-    return ds
+    return read_netcdf(path)
 
 
 # -- the report's first screen -----------------------------------------------------------------
