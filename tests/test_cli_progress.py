@@ -134,3 +134,25 @@ def test_verify_shows_its_engine_estimate_and_a_bar_over_part_and_reference(tmp_
                      r"\(beams\): (about|under)", err), err
     assert f"{n}/{n}" in err, err
     assert shown["worst_loss_db"] == quiet["worst_loss_db"]
+
+
+def test_validate_shows_an_estimate_and_a_bar_over_its_suites(monkeypatch, capsys):
+    """``validate``: the estimate line, then a bar whose total is the profile's suite count
+    (two test suites here), on stderr; ``--quiet`` prints neither and the JSON is the same."""
+    from reports.commands import validate_cmd
+    from validation import checks as vchecks
+
+    def one(profile):
+        return vchecks.SuiteResult([vchecks.Check("a check", 1.0, 1.0, 0.1, True, "m")], {})
+
+    import validation.suites  # noqa: F401 - the real suites register first, then are replaced
+
+    suites = {n: vchecks.Suite(n, n, ("quick",), one) for n in ("first", "second")}
+    monkeypatch.setattr(vchecks, "_SUITES", suites)
+    run = isolated_cli(monkeypatch, capsys, validate_cmd)
+    code, out, err = run("validate", "--json")
+    assert code in (0, None) and "validate --profile quick: about" in err, err
+    assert "2/2" in err, err
+    code, quiet_out, quiet_err = run("validate", "--json", "--quiet")
+    assert code in (0, None) and quiet_err == ""
+    assert [r["name"] for r in json.loads(quiet_out)] == [r["name"] for r in json.loads(out)]

@@ -6,19 +6,20 @@
 a *check* (PASS or FAIL) and a *finding* (FINDING: a number printed in the thesis beside
 cornercal's checked value; never a pass or a fail, see validation.checks.finding). A suite that
 raises is one failed check "<suite> ran to completion" and the other suites still run
-(validation.checks.run_one). Progress goes to stderr. Exit code 0 when every check passes, 1
+(validation.checks.run_one). An estimate line and a bar over the suites go to stderr
+(``--quiet``: neither). Exit code 0 when every check passes, 1
 when any check fails (findings never change it), 2 on bad input.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 import time
 
 import typer
 
 from geometry.errors import InputError
+from reports.commands.progress import QuietOpt
 
 
 def run_validate(profile: str, progress=None) -> list:
@@ -84,15 +85,31 @@ def register(app: typer.Typer) -> None:
     def validate(
         profile: str = typer.Option("quick", "--profile", help="quick | full"),
         json_out: bool = typer.Option(False, "--json", help="print the checks as a JSON list"),
+        quiet: QuietOpt = False,
     ) -> None:
         """Run the validation checks (solver vs closed forms and the thesis's laws)."""
+        from reports.commands.progress import Reporter
+        from reports.commands.report_cmd import REPORT_SECONDS
+        from validation.suites.registry import suites
+
         t0 = time.perf_counter()
+        n_suites = len(suites(profile))  # a bad --profile is refused here, the only line
+        reporter = Reporter(quiet)
+        # the report's cost model: its suites are the bulk of a report's time
+        if profile in REPORT_SECONDS:
+            reporter.estimate(f"validate --profile {profile}", REPORT_SECONDS[profile])
+        with reporter.bar(n_suites, "validate", "suite") as bar:
+            started = []
 
-        def progress(name: str) -> None:
-            print(f"[{time.perf_counter() - t0:6.1f} s] suite {name} ...", file=sys.stderr,
-                  flush=True)
+            def progress(name: str) -> None:  # called before each suite: the last one is done
+                if started:
+                    bar.update(1)
+                started.append(name)
+                bar.set_postfix_str(name)
 
-        checks = run_validate(profile, progress)
+            checks = run_validate(profile, progress)
+            if started:
+                bar.update(1)
         if json_out:
             typer.echo(json.dumps([c.to_json() for c in checks], ensure_ascii=False))
         else:
