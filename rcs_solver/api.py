@@ -27,7 +27,8 @@ from rcs_solver import variant as variant_mod
 from rcs_solver.dataset import make_dataset, records_from_arrays, total_amplitude
 from rcs_solver.grid import batch_directions, batches, plan_directions
 from rcs_solver.radiation import Accumulator
-from rcs_solver.scene import TargetScene, build_scene
+from rcs_solver.ray_layers import RayMaterial
+from rcs_solver.scene import TargetScene, build_scene, check_mesh_kept
 from rcs_solver.tracer import TRACE_COUNTERS, trace_batch
 
 if TYPE_CHECKING:  # xarray and trimesh are imported only where a Dataset or a mesh is made
@@ -284,7 +285,8 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
                  max_bounces: int = DEFAULT_MAX_BOUNCES, orders: Sequence[int] | None = None,
                  variant: str | None = None, max_rays_per_batch: int | None = None,
                  target_attrs: dict | None = None, stats: dict | None = None,
-                 timings: dict | None = None, skip: tuple[str, ...] = ()) -> Solution:
+                 timings: dict | None = None, skip: tuple[str, ...] = (),
+                 coating=None) -> Solution:
     """Monostatic scattering matrix of a PEC mesh on the grid ``theta_rad × phi_rad``, as a
     :class:`Solution` (numpy; no xarray import, for the command line's JSON path).
 
@@ -309,6 +311,9 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
         each stage evaluated on its own (slower than a normal solve; for the benchmark's split).
     skip: profiling only (the result is then wrong): parts of the fused kernels to leave out,
         among :data:`rcs_solver.tracer.SKIPPABLE`.
+    coating: a :class:`geometry.coating.Coating` of the mesh's triangles (issue 24): hits on
+        coated triangles reflect and radiate with their stack's Γ (:mod:`rcs_solver.ray_layers`).
+        The rays are then traced once per frequency (Γ depends on it), not once for all.
     """
     freq = validate_frequencies(freq_hz)
     theta, phi = validate_angles(theta_rad, phi_rad)
@@ -327,6 +332,16 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
 
     t_start = time.perf_counter()
     target = mesh if isinstance(mesh, TargetScene) else build_scene(mesh)
+    face_stack = None
+    if coating is not None and coating.any:
+        if isinstance(mesh, TargetScene):
+            face_stack = np.asarray(coating.face_stack)
+        else:
+            face_stack = np.asarray(coating.kept(check_mesh_kept(mesh)[2]).face_stack)
+        if len(face_stack) != target.n_faces:
+            raise InputError("coating", f"has {len(face_stack)} triangle stacks for a mesh of "
+                             f"{target.n_faces} triangles", len(face_stack))
+        resolved = coating.resolved(freq)
     spacing_m = C0_M_PER_S / float(freq.max()) / rpw
     th_grid, ph_grid = np.meshgrid(theta, phi, indexing="ij")
     plan = plan_directions(th_grid.ravel(), ph_grid.ravel(), target.projection_points_m,
@@ -342,26 +357,33 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
     counters = {"rays": 0, **dict.fromkeys(TRACE_COUNTERS, 0), "batches": 0}
     if timings is not None:
         timings["host_planning"] = time.perf_counter() - t_start
+    # bare metal: one trace for every frequency; coated: one trace per frequency (its Γ table)
+    passes = [(slice(None), None)] if face_stack is None else [
+        (slice(f, f + 1), RayMaterial.build(face_stack, at_frequency(resolved, f), freq[f]))
+        for f in range(len(freq))]
     for batch in batches(plan, int(max_rays_per_batch)):
-        t_host = time.perf_counter()
-        dirs = batch_directions(plan, batch)
-        acc = Accumulator(batch.n_dirs, k, cuda)
-        if timings is not None:
-            timings["host_planning"] += time.perf_counter() - t_host
-        def on_hits(hits, acc=acc):
-            acc.add_hits(hits, launch_offset_dev)
+        for freqs, material in passes:
+            t_host = time.perf_counter()
+            dirs = batch_directions(plan, batch)
+            acc = Accumulator(batch.n_dirs, k[freqs], cuda)
+            if timings is not None:
+                timings["host_planning"] += time.perf_counter() - t_host
 
-        result = trace_batch(target, batch, dirs, mb, on_hits, launch_offset_dev, offset_dev,
-                             timings=timings, skip=tuple(skip))
-        t_host = time.perf_counter()
-        sums[batch.dir_start:batch.dir_stop] += acc.to_numpy()
-        if timings is not None:
-            timings["host_finish"] = timings.get("host_finish", 0.0) + \
-                time.perf_counter() - t_host
+            def on_hits(hits, acc=acc):
+                acc.add_hits(hits, launch_offset_dev)
+
+            result = trace_batch(target, batch, dirs, mb, on_hits, launch_offset_dev,
+                                 offset_dev, timings=timings, skip=tuple(skip),
+                                 material=material)
+            t_host = time.perf_counter()
+            sums[batch.dir_start:batch.dir_stop, freqs] += acc.to_numpy()
+            if timings is not None:
+                timings["host_finish"] = timings.get("host_finish", 0.0) + \
+                    time.perf_counter() - t_host
+            for key in TRACE_COUNTERS:
+                counters[key] += result[key]
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in TRACE_COUNTERS:
-            counters[key] += result[key]
     t_host = time.perf_counter()
     s_dir = radiation.finish(sums, k, plan.r_hat, target.center_m)
     # (dir, freq, bucket, rx, tx) -> (bucket, freq, theta, phi, rx, tx)
@@ -381,9 +403,15 @@ def solve_arrays(mesh, freq_hz, theta_rad, phi_rad, *,
         mitsuba_variant=chosen, mitsuba_version=mi.__version__, drjit_version=dr.__version__,
         rays_per_wavelength=rpw, ray_spacing_m=spacing_m,
         max_rays_per_batch=int(max_rays_per_batch), rays_total=counters["rays"],
-        hits_total=counters["hits"])
+        hits_total=counters["hits"], **(coating.attrs() if face_stack is not None else {}))
     n_rays = plan.n_rays.reshape(len(theta), len(phi))
     return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+
+
+def at_frequency(resolved_stacks, f: int) -> list:
+    """Resolved stacks (:meth:`geometry.coating.Coating.resolved`) cut to frequency ``f``."""
+    return [([(eps[f:f + 1], mu[f:f + 1], thickness, sheet)
+              for eps, mu, thickness, sheet in layers], half) for layers, half in resolved_stacks]
 
 
 def solution_attrs(method: str, description: str, max_bounces: int, orders, n_faces: int,
@@ -454,7 +482,7 @@ def distinct_planes_bound(vertices_m: np.ndarray, faces: np.ndarray) -> int:
     return int(len(np.unique(keys, axis=0)))
 
 
-def beam_parts(mesh, free_form: bool = False):
+def beam_parts(mesh, free_form: bool = False, coating=None):
     """``(parts, None)`` when the exact beam engine (:mod:`rcs_solver.beams`) applies to
     ``mesh``, else ``(None, reason)``: why not, one phrase.
 
@@ -463,7 +491,8 @@ def beam_parts(mesh, free_form: bool = False):
     (:func:`rcs_solver.beams_faces.planar_parts`) and that stands for no free-form surface:
     ``free_form`` is the caller's word that the facets only approximate a curved one (plate
     bow, flatness zone, roughness), for which the ray engine's faceted model is the one meant.
-    A sphere or any curved mesh has one part per triangle and fails the part count.
+    A sphere or any curved mesh has one part per triangle and fails the part count. A
+    ``coating`` (:class:`geometry.coating.Coating`) must give each flat part one stack.
     """
     if free_form:
         return None, ("does not apply to a free-form surface (bow, flatness, roughness): its "
@@ -482,10 +511,17 @@ def beam_parts(mesh, free_form: bool = False):
                       "has one per triangle")
     parts = planar_parts(vertices, faces)
     reason = part_refusal(parts, MAX_PARTS)
+    if reason is None and coating is not None and coating.any:
+        from rcs_solver.beams_faces import part_labels
+
+        keep = check_mesh_kept(mesh)[2]
+        if part_labels(parts, vertices, faces, coating.kept(keep).face_stack) is None:
+            reason = "needs one layer stack per flat plate part, and a part here carries two"
     return (None, reason) if reason is not None else (parts, None)
 
 
-def resolve_method(mesh, method: str = DEFAULT_METHOD, free_form: bool = False):
+def resolve_method(mesh, method: str = DEFAULT_METHOD, free_form: bool = False,
+                   coating=None):
     """``(engine, parts)``: the engine that solves ``mesh`` under ``method`` ("rays" or
     "beams") and, for beams, the planar parts it traces (else None).
 
@@ -495,7 +531,7 @@ def resolve_method(mesh, method: str = DEFAULT_METHOD, free_form: bool = False):
     method = validate_method(method)
     if method == "rays":
         return "rays", None
-    parts, reason = beam_parts(mesh, free_form)
+    parts, reason = beam_parts(mesh, free_form, coating)
     if parts is not None:
         return "beams", parts
     if method == "beams":
@@ -509,23 +545,24 @@ def solve_method(mesh, freq_hz, theta_rad, phi_rad, *, method: str = DEFAULT_MET
                  max_bounces: int = DEFAULT_MAX_BOUNCES, orders: Sequence[int] | None = None,
                  variant: str | None = None, max_rays_per_batch: int | None = None,
                  target_attrs: dict | None = None, stats: dict | None = None,
-                 threads: int | None = None) -> Solution:
+                 threads: int | None = None, coating=None) -> Solution:
     """The :class:`Solution` of the engine ``method`` picks (:func:`resolve_method`):
     :func:`rcs_solver.beams.solve_beams` (exact, flat plates; ``rays_per_wavelength``,
     ``variant`` and ``max_rays_per_batch`` do not apply and are ignored) or
     :func:`solve_arrays` (``threads`` is then ignored: Dr.Jit has its own). Either way
-    ``attrs["method"]`` names the engine that ran."""
-    engine, parts = resolve_method(mesh, method, free_form)
+    ``attrs["method"]`` names the engine that ran. ``coating``: layer stacks on the plates
+    (:class:`geometry.coating.Coating`, issue 24), for either engine."""
+    engine, parts = resolve_method(mesh, method, free_form, coating)
     if engine == "beams":
         from rcs_solver.beams import solve_beams
 
         return solve_beams(mesh, freq_hz, theta_rad, phi_rad, max_bounces=max_bounces,
                            orders=orders, target_attrs=target_attrs, stats=stats, parts=parts,
-                           threads=threads)
+                           threads=threads, coating=coating)
     return solve_arrays(mesh, freq_hz, theta_rad, phi_rad,
                         rays_per_wavelength=rays_per_wavelength, max_bounces=max_bounces,
                         orders=orders, variant=variant, max_rays_per_batch=max_rays_per_batch,
-                        target_attrs=target_attrs, stats=stats)
+                        target_attrs=target_attrs, stats=stats, coating=coating)
 
 
 def solve_deg(mesh, freq_hz, theta_deg, phi_deg, **kwargs) -> xr.Dataset:

@@ -61,11 +61,19 @@ from rcs_solver.api import (
     validate_settings,
 )
 from rcs_solver.beams_clip import clip, pad, signed_area, subtract
-from rcs_solver.beams_faces import PlanarParts, check_part_count, coplanar, planar_parts
+from rcs_solver.beams_faces import (
+    PlanarParts,
+    check_part_count,
+    coplanar,
+    part_labels,
+    planar_parts,
+)
 from rcs_solver.beams_po import polarization_factors, polygon_phase_integral
 from rcs_solver.grid import radar_basis
+from rcs_solver.layered_po import coated_polarization_factors, reflect_fields
+from rcs_solver.layers import StackGammas
 from rcs_solver.radiation import N_BUCKETS, order_bucket
-from rcs_solver.scene import check_mesh
+from rcs_solver.scene import check_mesh_kept
 from rcs_solver.variant import usable_cpu_count
 
 #: Most convex planar parts a target may have for the beam engine (each pair of parts is one
@@ -198,8 +206,12 @@ class _Tracer:
     :meth:`_at`; with one target they stay (1, ...) arrays that broadcast over the pieces.
     """
 
-    def __init__(self, rows: PartsRows, geo: np.ndarray, r_hat, theta_hat, phi_hat, k):
+    def __init__(self, rows: PartsRows, geo: np.ndarray, r_hat, theta_hat, phi_hat, k,
+                 coat=None):
         self.p = rows
+        #: (part_stack (P,), StackGammas) for coated plates (issue 24), else None: then the
+        #: fields are real (M, 2, 3); coated, they are complex (M, F, 2, 3) per frequency
+        self.coat = coat
         self.one = rows.n_rows == 1
         self.geo = np.asarray(geo, dtype=np.int64)
         self.r_hat = r_hat
@@ -222,6 +234,12 @@ class _Tracer:
         self.pieces = 0
         #: per plate: directions from which the radar sees the whole plate (order 1 untouched)
         self.seen_whole: dict[int, np.ndarray] = {}
+
+    def _gammas(self, part: int, d: np.ndarray, n: np.ndarray):
+        """Γ_TE, Γ_TM (M, F) of plate ``part``'s stack for beams along ``d`` (M, 3)."""
+        part_stack, gammas = self.coat
+        cos = np.abs((d * np.broadcast_to(n, d.shape)).sum(axis=1))
+        return gammas.at(np.full(len(d), part_stack[part]), cos)
 
     def _at(self, values: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Per-target ``values`` (G, ...) at the pieces' targets ``g`` (M,): (M, ...), or
@@ -340,7 +358,10 @@ class _Tracer:
         poly = self.p.polygons[q]
         verts = np.broadcast_to(poly[0], (len(lit),) + poly.shape[1:]).copy() if self.one \
             else poly[self.geo[lit]]
-        beams = _Beams(lit, verts, d0[lit], np.zeros(len(lit)), self.receive[lit].copy())
+        e0 = self.receive[lit].copy()
+        if self.coat is not None:
+            e0 = np.broadcast_to(e0[:, None], (len(lit), len(self.k), 2, 3)).astype(complex)
+        beams = _Beams(lit, verts, d0[lit], np.zeros(len(lit)), e0)
         beams, intact = self._unshadowed(beams, q, beams.d, None)
         seen = np.zeros(len(self.r_hat), dtype=bool)
         seen[beams.dirs[intact]] = True
@@ -384,7 +405,12 @@ class _Tracer:
             return None
         e = beams.e[rows]
         n_r = self._sel(n, rows)
-        e_out = -e + 2.0 * (e * n_r[:, None, :]).sum(axis=2)[:, :, None] * n_r[:, None, :]
+        if self.coat is None:
+            e_out = -e + 2.0 * (e * n_r[:, None, :]).sum(axis=2)[:, :, None] * n_r[:, None, :]
+        else:
+            d_in = beams.d[rows]
+            gte, gtm = self._gammas(p_src, d_in, np.broadcast_to(n_r, d_in.shape))
+            e_out = reflect_fields(e, d_in, np.broadcast_to(n_r, d_in.shape), gte, gtm)
         c_out = beams.c[rows] + 2.0 * nd[rows] * self._sel(h, rows)
         out = _Beams(beams.dirs[rows], verts, d, c_out, e_out)
         return self._unshadowed(out, q, d, p_src)[0]
@@ -424,7 +450,12 @@ class _Tracer:
         # wound backwards, a plate lit from behind) radiated with the wrong sign until
         # 2026-12-21: a thick square trihedral's triple bounce came out 14.4 dBsm, not 23.96
         n = np.where(((beams.d * n).sum(axis=1) > 0.0)[:, None], -n, n)
-        pol = polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs])
+        if self.coat is None:
+            pol = polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs])
+        else:  # (M, F, 2, 2): the stack's Γ in the currents (rcs_solver.layered_po)
+            gte, gtm = self._gammas(q, beams.d, n)
+            pol = coated_polarization_factors(beams.d, n, beams.e, self.receive[beams.dirs],
+                                              self.r_hat[beams.dirs], gte, gtm)
         bucket = order_bucket(order)
         # frequencies in chunks: (M, F, K) temporaries stay below ~2^21 elements
         step = max(1, (1 << 21) // max(1, beams.count * beams.verts.shape[1]))
@@ -434,23 +465,27 @@ class _Tracer:
             integral = polygon_phase_integral(beams.verts, gk) * orientation[:, None]
             amp = (-1j * k / math.sqrt(4.0 * math.pi))[None, :] \
                 * np.exp(1j * k[None, :] * path[:, None]) * integral
-            contrib = amp[:, :, None, None] * pol[:, None, :, :]          # (M, F, 2, 2)
+            p_f = pol[:, None, :, :] if self.coat is None else pol[:, f0:f0 + step]
+            contrib = amp[:, :, None, None] * p_f                         # (M, F, 2, 2)
             np.add.at(sums[:, f0:f0 + step, bucket], beams.dirs, contrib)
 
 
 def trace_block(parts: PlanarParts | PartsRows, r_hat: np.ndarray, theta_hat: np.ndarray,
                 phi_hat: np.ndarray, k: np.ndarray, max_bounces: int,
-                counters: dict | None = None, geo: np.ndarray | None = None) -> np.ndarray:
+                counters: dict | None = None, geo: np.ndarray | None = None,
+                coat=None) -> np.ndarray:
     """Raw PO sums S (N, F, bucket, rx, tx), m, of the directions r̂ (N, 3) at wavenumbers k.
 
     ``parts``: one target's planar parts, or G targets of one topology (:class:`PartsRows`)
-    with ``geo`` (N,) the target each direction looks at."""
+    with ``geo`` (N,) the target each direction looks at. ``coat``: ``(part_stack (P,),
+    rcs_solver.layers.StackGammas)`` for plates under layer stacks (issue 24), the
+    coefficients at the frequencies of ``k``; None: bare metal."""
     rows = parts if isinstance(parts, PartsRows) else PartsRows.stack([parts])
     if geo is None:
         if rows.n_rows != 1:
             raise ValueError("geo is required with several targets")
         geo = np.zeros(len(r_hat), dtype=np.int64)
-    tracer = _Tracer(rows, geo, r_hat, theta_hat, phi_hat, k)
+    tracer = _Tracer(rows, geo, r_hat, theta_hat, phi_hat, k, coat)
     sums = np.zeros((len(r_hat), len(k), N_BUCKETS, 2, 2), dtype=np.complex128)
     beams = {}
     for q in range(rows.n_parts):
@@ -483,7 +518,8 @@ def trace_block(parts: PlanarParts | PartsRows, r_hat: np.ndarray, theta_hat: np
 def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT_MAX_BOUNCES,
                 orders: Sequence[int] | None = None, target_attrs: dict | None = None,
                 stats: dict | None = None, max_parts: int = MAX_PARTS,
-                parts: PlanarParts | None = None, threads: int | None = None) -> Solution:
+                parts: PlanarParts | None = None, threads: int | None = None,
+                coating=None) -> Solution:
     """Monostatic scattering matrix of a flat-plate PEC mesh on ``theta_rad × phi_rad`` by
     exact beam tracing, as the :class:`rcs_solver.api.Solution` of :func:`rcs_solver.api.solve`
     (same dims, order buckets, conventions; ``attrs["method"] == "beams"``, ``n_rays`` 0).
@@ -494,15 +530,27 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     ``orders`` as in :func:`rcs_solver.api.solve`; ``stats`` receives counters. ``threads``:
     blocks of directions traced in parallel (default: ``$CORNERCAL_DRJIT_THREADS`` when set,
     else the CPUs this process may use). The result does not depend on it beyond rounding.
+    ``coating``: a :class:`geometry.coating.Coating` of the mesh's triangles (issue 24): the
+    plates under layer stacks reflect and radiate with the stacks' Γ
+    (:mod:`rcs_solver.layered_po`); a part whose triangles carry different stacks is refused.
     """
     freq = validate_frequencies(freq_hz)
     theta, phi = validate_angles(theta_rad, phi_rad)
     _, mb, sel = validate_settings(DEFAULT_RAYS_PER_WAVELENGTH, max_bounces, orders)
     t_start = time.perf_counter()
-    if parts is None:
-        vertices, faces = check_mesh(mesh)
-        parts = planar_parts(vertices, faces)
+    if parts is None or coating is not None:
+        vertices, faces, keep = check_mesh_kept(mesh)
+        if parts is None:
+            parts = planar_parts(vertices, faces)
     check_part_count(parts, max_parts)
+    coat = None
+    if coating is not None and coating.any:
+        part_stack = part_labels(parts, vertices, faces, coating.kept(keep).face_stack)
+        if part_stack is None:
+            raise InputError("--coating-plates", "must coat whole flat plates for --method "
+                             "beams (a flat part carries two stacks); use --method rays",
+                             coating.spec)
+        coat = (part_stack, StackGammas(coating.resolved(freq), freq))
     check_request_memory(len(theta), len(phi), len(freq), 1)
     k = 2.0 * math.pi * freq / C0_M_PER_S
     th_grid, ph_grid = np.meshgrid(theta, phi, indexing="ij")
@@ -522,7 +570,7 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     def run(i: int) -> None:
         lo, hi = bounds[i], bounds[i + 1]
         sums[lo:hi] = trace_block(parts, r_hat[lo:hi], theta_hat[lo:hi], phi_hat[lo:hi], k,
-                                  mb, block_counters[i])
+                                  mb, block_counters[i], coat=coat)
 
     if n_blocks > 1 and int(threads) > 1:
         with ThreadPoolExecutor(max_workers=min(int(threads), n_blocks)) as pool:
@@ -541,7 +589,7 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
         "beams", "exact polygon-beam tracing of flat plates (clipping per bounce) with "
         "closed-form PO of every footprint (Gordon 1975)", mb, sel, parts.n_faces, elapsed,
         target_attrs, n_parts=parts.n_parts, beam_pieces_total=int(counters["pieces"]),
-        threads=int(threads))
+        threads=int(threads), **(coating.attrs() if coat is not None else {}))
     n_rays = np.zeros((len(theta), len(phi)), dtype=np.int64)
     return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
 

@@ -295,3 +295,28 @@ def check_part_count(parts: PlanarParts, max_parts: int) -> None:
     reason = part_refusal(parts, max_parts)
     if reason is not None:
         raise InputError("--method", f"beams {reason}: use rays", parts.n_parts)
+
+
+def part_labels(parts: PlanarParts, vertices_m: np.ndarray, faces: np.ndarray,
+                labels: np.ndarray) -> np.ndarray | None:
+    """(P,) int: the label (e.g. the layer stack, :mod:`geometry.coating`) of the triangles
+    each part is made of, or None when some part holds triangles of different labels (the
+    beams cannot give one part two coatings: such a target goes to the rays).
+
+    A triangle is in a part when its centroid lies in the part's plane (within
+    :data:`PLANE_REL_TOL` of the size) and inside its polygon (the same tolerance)."""
+    tri = np.asarray(vertices_m, float)[np.asarray(faces)]
+    centroid = tri.mean(axis=1)
+    labels = np.asarray(labels)
+    tol = PLANE_REL_TOL * parts.size_m * 10.0
+    out = np.zeros(parts.n_parts, dtype=labels.dtype)
+    for p in range(parts.n_parts):
+        rel = centroid - parts.origin_m[p]
+        near = np.abs(rel @ parts.normal[p]) <= tol
+        y = rel[near] @ parts.basis[p]
+        inside = np.all(y @ parts.edge_alpha[p].T + parts.edge_gamma[p] >= -tol, axis=1)
+        found = np.unique(labels[near][inside])
+        if len(found) > 1:
+            return None
+        out[p] = found[0] if len(found) else 0
+    return out

@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from rcs_solver import ray_layers
 from rcs_solver.tracer import Hits
 
 #: Accumulator layout per (direction, frequency): order bucket (4) × channel (4) × re/im (2).
@@ -139,11 +140,18 @@ class Accumulator:
         # Field after (order-1) reflections: (-1)^(order-1) u_q (tracer docstring).
         sign = dr.opaque(mi.Float, -1.0 if hits.order % 2 == 0 else 1.0)
         bucket = dr.opaque(mi.UInt32, order_bucket(hits.order))
-        pols = []
-        for p in (th, ph):  # receive V, H
-            pd = dr.dot(p, d)
-            for u in (u1, u2):  # transmit V, H
-                pols.append(2.0 * sign * (pd * dr.dot(n, u) - dr.dot(p, u) * nd))
+        if hits.material is None:
+            pols = []
+            for p in (th, ph):  # receive V, H
+                pd = dr.dot(p, d)
+                for u in (u1, u2):  # transmit V, H
+                    pols.append(2.0 * sign * (pd * dr.dot(n, u) - dr.dot(p, u) * nd))
+        else:  # a coated solve (one frequency): complex factors (re, im) of the currents with Γ
+            if self.n_freq != 1:
+                raise ValueError("a coated solve accumulates one frequency per trace")
+            m, gte, gtm = hits.material
+            pols = [pq for row in ray_layers.polarization_factors(
+                m, gte, gtm, d, n, u1, u2, sign, r_hat, (th, ph)) for pq in row]
         lazy = self.n_freq <= FREQ_CHUNK
         if not lazy:
             dr.eval(j, area, alpha1, alpha2, length, pols, visible)
@@ -163,7 +171,11 @@ class Accumulator:
                 # float32 products (inputs are float32), float64 sums
                 terms = []
                 for pol in pols:
-                    terms += [mi.Float64(re * pol), mi.Float64(im * pol)]
+                    if isinstance(pol, tuple):  # complex (coated): (re + j im)(P_r + j P_i)
+                        terms += [mi.Float64(re * pol[0] - im * pol[1]),
+                                  mi.Float64(re * pol[1] + im * pol[0])]
+                    else:
+                        terms += [mi.Float64(re * pol), mi.Float64(im * pol)]
                 if self.packets:
                     # the 8 sums of one (direction, frequency, bucket) are consecutive: one
                     # packet scatter of 8 float64 (index in units of 8) instead of 8 scatters

@@ -71,7 +71,15 @@ class TargetScene:
 
 
 def check_mesh(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> tuple[np.ndarray, np.ndarray]:
-    """Validate a mesh for the solver and return its non-degenerate (vertices_m, faces).
+    """Validate a mesh for the solver and return its non-degenerate (vertices_m, faces)
+    (:func:`check_mesh_kept` without the mask)."""
+    vertices, faces, _ = check_mesh_kept(mesh, parameter)
+    return vertices, faces
+
+
+def check_mesh_kept(mesh, parameter: str = "--mesh") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate a mesh for the solver: its non-degenerate (vertices_m, faces) and the bool mask
+    of the mesh's triangles kept (a coating's per-triangle stacks follow it).
 
     Refused with :class:`InputError`: no triangles, non-finite vertices, face indices that
     point at no vertex, or only zero-area triangles. Zero-area triangles are dropped.
@@ -99,8 +107,7 @@ def check_mesh(mesh: trimesh.Trimesh, parameter: str = "--mesh") -> tuple[np.nda
     if not keep.any():
         raise InputError(parameter, "must contain triangles of non-zero area",
                          "only degenerate triangles")
-    faces = faces[keep]
-    return vertices, faces
+    return vertices, faces[keep], keep
 
 
 def bounding_sphere(vertices_m: np.ndarray) -> tuple[np.ndarray, float]:

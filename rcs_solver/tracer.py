@@ -46,6 +46,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from rcs_solver import ray_layers
 from rcs_solver.casts import any_hit, any_hit_is_cheaper, closest_hit
 from rcs_solver.grid import (
     Batch,
@@ -102,6 +103,10 @@ class Hits:
     visible: object
     #: :class:`rcs_solver.grid.DirectionValues` of ``dir_index`` (gathered once by the tracer)
     dir_values: object
+    #: coated solves (issue 24, :mod:`rcs_solver.ray_layers`): (M, Γ_TE, Γ_TM) at the hit —
+    #: the carried field matrix on arrival (8 Floats) and the stack's coefficients (pairs);
+    #: None on bare-metal solves
+    material: object = None
 
     @property
     def count(self) -> int:
@@ -157,7 +162,8 @@ class _StageClock:
 
 def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bounces: int,
                 on_hits: Callable[[Hits], None], launch_offset_m, offset_m,
-                timings: dict | None = None, skip: tuple[str, ...] = ()) -> dict:
+                timings: dict | None = None, skip: tuple[str, ...] = (),
+                material=None) -> dict:
     """Trace one batch; call ``on_hits`` once per bounce order with that order's hits.
 
     ``launch_offset_m`` and ``offset_m`` are opaque Dr.Jit Floats (scene constants kept out of
@@ -171,6 +177,9 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
     stage is then evaluated on its own, which makes the whole slower). ``skip`` (profiling
     only; the result is then wrong) leaves parts of :data:`SKIPPABLE` out of the fused kernels,
     so that the benchmark can measure what each costs where it normally runs.
+    ``material``: a :class:`rcs_solver.ray_layers.RayMaterial` (one frequency) for targets
+    under layer stacks: every ray then also carries its complex field matrix, updated at each
+    hit with the hit triangle's Γ, and the hits carry it to ``on_hits`` (``Hits.material``).
     """
     import drjit as dr
     import mitsuba as mi
@@ -202,8 +211,10 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             u1 = values.theta_hat
             u2 = values.phi_hat
             path = dr.zeros(mi.Float64, dr.width(idx))
+            m_in = ray_layers.identity() if material is not None else None
         else:
-            origin, d, u1, path, j = (dr.gather(type(v), v, idx) for v in state)
+            origin, d, u1, path, j = (dr.gather(type(v), v, idx) for v in state[:5])
+            m_in = tuple(dr.gather(mi.Float, v, idx) for v in state[5:]) or None
             values = direction_values(dirs, j)
             # u₂ is not carried: u₁ × u₂ = (-1)^order d̂ after order-1 reflections (θ̂ × φ̂ = r̂
             # = -d̂ at launch; each reflection flips the handedness), so u₂ = ±d̂ × u₁.
@@ -215,7 +226,12 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         n = dr.gather(mi.Vector3f, target.normals, prim)
         n = dr.select(dr.dot(n, d) > 0, -n, n)  # two-sided: normal toward the incoming ray
         start = mi.Point3f(x + offset_m * n)
-        return j, values, x, d, n, u1, u2, path, start, _reflect(d, n), _reflect(u1, n)
+        coated = None
+        if material is not None:
+            gte, gtm, _ = ray_layers.lookup(material, prim, -dr.dot(n, d))
+            coated = (m_in, gte, gtm, ray_layers.update(m_in, gte, gtm, d, n, u1, u2))
+        return (j, values, x, d, n, u1, u2, path, start, _reflect(d, n), _reflect(u1, n),
+                coated)
 
     def _hit_fraction(order, idx, n_hits, state, t, prim):
         """Fraction of a sample of the rays ``idx`` whose outgoing ray hits the target (an
@@ -228,7 +244,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         k = dr.arange(mi.UInt32, max(1, n_hits // SAMPLE_STRIDE))
         pick = dr.gather(mi.UInt32, idx, (k // SAMPLE_RUN) * (SAMPLE_STRIDE * SAMPLE_RUN)
                          + k % SAMPLE_RUN)
-        *_, start_s, d_out_s, _ = leg(order, pick, state, t, prim)
+        *_, start_s, d_out_s, _, _ = leg(order, pick, state, t, prim)
         hit = any_hit(target, mi.Ray3f(start_s, d_out_s), COHERENT_BOUNCES)
         return dr.count(hit)[0] / dr.width(pick)
 
@@ -237,7 +253,8 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
         n_hits = int(dr.width(idx))
         if n_hits == 0:
             break
-        j, values, x, d, n, u1, u2, path, start, d_out, u1_out = leg(order, idx, state, t, prim)
+        j, values, x, d, n, u1, u2, path, start, d_out, u1_out, coated = leg(
+            order, idx, state, t, prim)
         r_hat = values.r_hat
         clock.lap("compaction_gathers", x, path, n, d_out, u1_out, start, r_hat, j, d, u1, u2)
 
@@ -281,7 +298,7 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # The next leg starts at the offset point; add the offset's projection on d' so
             # that the path keeps measuring the distance between true hit points.
             path_next = path + mi.Float64(offset_m * dr.dot(n, d_out))
-            state = (start, d_out, u1_out, path_next, j)
+            state = (start, d_out, u1_out, path_next, j) + (coated[3] if coated else ())
             t, prim, valid = t_next, prim_next, valid_next
             # Only the rays that go on store their state (masked stores into fresh buffers,
             # instead of evaluating the state of every lane); the next leg reads them back by
@@ -295,7 +312,8 @@ def trace_batch(target: TargetScene, batch: Batch, dirs: BatchDirections, max_bo
             # own for long sweeps, else the one below) computes them in the same kernel.
             dr.schedule(state, t, prim, valid)
         if "radiation" not in skip:
-            on_hits(Hits(order, j, x, d, n, u1, u2, path, visible, values))
+            on_hits(Hits(order, j, x, d, n, u1, u2, path, visible, values,
+                         coated[:3] if coated else None))
         dr.eval()
         clock.lap("po_radiation_accumulation")
         if last:

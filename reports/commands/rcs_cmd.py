@@ -25,6 +25,17 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.coating_options import (
+    CoatingOpt,
+    CoatingPlatesOpt,
+    CoverDistanceOpt,
+    CoverOpt,
+    CoverSizeOpt,
+    CoverTiltOpt,
+    TemperatureOpt,
+    coating_request,
+    cover_request,
+)
 from reports.commands.engine_options import (
     SchedulerOpt,
     WorkersOpt,
@@ -329,15 +340,103 @@ def _rays_estimate(scene, freq_hz, theta_rad, phi_rad, rays_per_wavelength, cuda
     return rays_seconds(total, cuda), total, per_dir
 
 
+def _coated_solution(choice, mesh, freq_hz, freq, theta_rad, phi_rad, rays_per_wavelength,
+                     bounces, order_list, variant, defects, method, reporter, name, coating):
+    """:func:`_solution` for plates under layer stacks (issue 24): the coating of the options
+    (``coating``, a :class:`reports.commands.coating_options.CoatingRequest`) or of the mesh
+    file's sidecar, on the target's plates; either engine, as ``method`` picks. Not cached
+    (every coated request builds its mesh and scene)."""
+    import numpy as np
+
+    from rcs_solver import variant as variant_mod
+    from rcs_solver.api import check_request_memory, resolve_method
+    from rcs_solver.scene import bounding_sphere
+    from reports.commands.coating_options import mesh_coating
+    from reports.commands.progress import beams_seconds
+
+    solver_mesh = _solver_mesh(choice)
+    plates = choice.target.plates() if choice.target is not None and \
+        hasattr(choice.target, "plates") else None
+    coat = mesh_coating(coating, mesh, solver_mesh, plates, _free_form(defects))
+    attrs = {"kind": choice.kind, "source": choice.source}
+    if choice.target is not None:
+        attrs["spec"] = repr(choice.target)
+    if defects is not None:
+        attrs["defects"] = json.dumps(defects.as_dict())
+    check_electrical_size(bounding_sphere(np.asarray(solver_mesh.vertices, float))[1],
+                          freq_hz, freq)
+    check_request_memory(len(theta_rad), len(phi_rad), len(freq_hz), 1)
+    engine, parts = resolve_method(solver_mesh, method, _free_form(defects), coat)
+    n_dir = len(theta_rad) * len(phi_rad)
+    if engine == "beams":
+        from rcs_solver.beams import solve_beams
+
+        seconds = beams_seconds(n_dir, bounces)
+        what = f"{name}: {n_dir} directions × {bounces} bounce orders (beams, coated)"
+        per_chunk = max(256, int(n_dir / max(seconds, 1e-9)))
+        return _chunked(lambda th, ph: solve_beams(
+            solver_mesh, freq_hz, th, ph, max_bounces=bounces, orders=order_list,
+            target_attrs=attrs, parts=parts, coating=coat), theta_rad, phi_rad, seconds, what,
+            reporter, name, per_chunk)
+    from rcs_solver.api import solve_arrays
+    from rcs_solver.scene import build_scene, check_mesh_kept
+    from reports.commands.progress import RAYS_PER_S_PER_CORE, count
+
+    chosen = variant_mod.select_variant(variant)
+    scene = build_scene(solver_mesh)
+    kept = coat.kept(check_mesh_kept(solver_mesh)[2])
+    seconds, total, per_dir = _rays_estimate(scene, freq_hz, theta_rad, phi_rad,
+                                             rays_per_wavelength, variant_mod.is_cuda(chosen))
+    seconds *= len(freq_hz)  # coated: one trace per frequency
+    what = (f"{name}: {n_dir} directions × {count(total)} rays × {len(freq_hz)} "
+            "frequencies (rays, coated: one trace each)")
+    per_chunk = max(1, int(max(4 * RAYS_PER_S_PER_CORE, 1 << 22) / max(per_dir, 1.0)
+                           / len(freq_hz)))
+    return _chunked(lambda th, ph: solve_arrays(
+        scene, freq_hz, th, ph, rays_per_wavelength=rays_per_wavelength, max_bounces=bounces,
+        orders=order_list, variant=chosen, target_attrs=attrs, coating=kept), theta_rad,
+        phi_rad, seconds, what, reporter, name, per_chunk)
+
+
 def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
               unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-              defects=None, method="auto", reporter=None, name="rcs"):
+              defects=None, method="auto", reporter=None, name="rcs", coating=None,
+              cover=None):
+    """:func:`_bare_solution` and, with ``cover`` (a :class:`reports.commands.coating_options.
+    CoverRequest`), the same seen through the cover in front of the target's boresight."""
+    sol = _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg,
+                         radius, mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength,
+                         bounces, orders, variant, defects, method, reporter, name, coating)
+    if cover is None:
+        return sol
+    import numpy as np
+
+    from geometry.frame import direction
+    from reports.commands.coating_options import covered
+
+    choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
+                                 fold_deg, radius, mesh, unit, defects=defects)
+    spec = choice.target
+    th0, ph0 = spec.boresight_rad if spec is not None and hasattr(spec, "boresight_rad") \
+        else (np.arccos(1.0 / np.sqrt(3.0)), np.pi / 4)
+    vertices = np.asarray(_solver_mesh(choice).vertices, float)
+    temperature = coating.temperature_c if coating is not None else 20.0
+    return covered(sol, cover, vertices, direction(th0, ph0), temperature)
+
+
+def _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
+                   mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
+                   variant, defects=None, method="auto", reporter=None, name="rcs",
+                   coating=None):
     """Parse and check every option (before any meshing), then solve with the engine
     ``method`` picks (:func:`rcs_solver.api.resolve_method`'s rule; beams need neither Mitsuba
     nor a scene): a :class:`rcs_solver.api.Solution` (numpy, no xarray).
 
     ``reporter`` (:class:`reports.commands.progress.Reporter`; None: silent): the estimate
-    line and a bar per chunk of directions when the solve is long (:func:`_chunked`)."""
+    line and a bar per chunk of directions when the solve is long (:func:`_chunked`).
+    ``coating``: layers on the plates (:class:`reports.commands.coating_options.
+    CoatingRequest`; a ``--mesh`` file's coating sidecar is read without it), solved by
+    :func:`_coated_solution`."""
     import numpy as np
 
     from rcs_solver import variant as variant_mod
@@ -355,6 +454,14 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
     order_list = parse_orders(orders)
     validate_settings(rays_per_wavelength, bounces, order_list)  # fail before meshing
     method = validate_method(method)
+    from reports.commands.coating_options import sidecar_path
+
+    if coating is not None or (mesh is not None and sidecar_path(mesh).is_file()):
+        choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
+                                     fold_deg, radius, mesh, unit, defects=defects)
+        return _coated_solution(choice, mesh, freq_hz, freq, theta_rad, phi_rad,
+                                rays_per_wavelength, bounces, order_list, variant, defects,
+                                method, reporter, name, coating)
     plan = None if method == "rays" else _beam_plan(
         method, target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
         unit, defects=defects)
@@ -402,12 +509,13 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
 
 def _solve(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh, unit,
            freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
-           defects=None, method="auto", reporter=None, name="pattern"):
+           defects=None, method="auto", reporter=None, name="pattern", coating=None,
+           cover=None):
     """:func:`_solution` as the xarray Dataset of :func:`rcs_solver.api.solve`."""
     return _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                      mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                      variant, defects=defects, method=method, reporter=reporter,
-                     name=name).dataset()
+                     name=name, coating=coating, cover=cover).dataset()
 
 
 def resolved_method(options: dict) -> str:
@@ -453,6 +561,13 @@ def rcs(
     corr_mm: CorrOpt = None,
     seam_gap_mm: SeamOpt = None,
     seed: DefectSeedOpt = 0,
+    coating: CoatingOpt = None,
+    coating_plates: CoatingPlatesOpt = None,
+    temperature_c: TemperatureOpt = 20.0,
+    cover: CoverOpt = None,
+    cover_tilt_deg: CoverTiltOpt = 0.0,
+    cover_distance: CoverDistanceOpt = None,
+    cover_size: CoverSizeOpt = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print one JSON record per (freq, theta, phi).")] = False,
     batch: Annotated[Path | None, typer.Option(
@@ -483,7 +598,11 @@ def rcs(
                     mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                     variant, defects=defects_from_options(bow_mm, flatness_mm, roughness_um,
                                                           corr_mm, seam_gap_mm, seed),
-                    method=method, reporter=Reporter(quiet), name="rcs")
+                    method=method, reporter=Reporter(quiet), name="rcs",
+                    coating=coating_request(coating, coating_plates, temperature_c,
+                                            _freqs_or_none(freq)),
+                    cover=cover_request(cover, cover_tilt_deg, cover_distance, cover_size,
+                                        temperature_c, _freqs_or_none(freq)))
     recs = sol.records()
     if as_json:
         typer.echo(json.dumps(recs))
@@ -510,7 +629,26 @@ def _batch_solve(params: dict) -> list[dict]:
     defect_keys = ("bow_mm", "flatness_mm", "roughness_um", "corr_mm", "seam_gap_mm", "seed")
     params["defects"] = defects_from_options(*(params.pop(k, None) for k in defect_keys[:-1]),
                                              params.pop("seed", 0) or 0)
+    params["coating"] = coating_request(params.pop("coating", None),
+                                        params.pop("coating_plates", None),
+                                        params.pop("temperature_c", 20.0),
+                                        _freqs_or_none(params.get("freq", "77e9")))
+    params["cover"] = cover_request(params.pop("cover", None),
+                                    params.pop("cover_tilt_deg", 0.0) or 0.0,
+                                    params.pop("cover_distance", None),
+                                    params.pop("cover_size", None),
+                                    params["coating"].temperature_c if params["coating"]
+                                    else 20.0, _freqs_or_none(params.get("freq", "77e9")))
     return _solution(**params).records()
+
+
+def _freqs_or_none(freq):
+    """The frequencies of ``--freq`` in Hz for the coating's temperature check, or None when
+    they do not parse (the solve then refuses them with its own message)."""
+    try:
+        return parse_values("--freq", freq)
+    except InputError:
+        return None
 
 
 def pattern(
@@ -544,6 +682,13 @@ def pattern(
     corr_mm: CorrOpt = None,
     seam_gap_mm: SeamOpt = None,
     seed: DefectSeedOpt = 0,
+    coating: CoatingOpt = None,
+    coating_plates: CoatingPlatesOpt = None,
+    temperature_c: TemperatureOpt = 20.0,
+    cover: CoverOpt = None,
+    cover_tilt_deg: CoverTiltOpt = 0.0,
+    cover_distance: CoverDistanceOpt = None,
+    cover_size: CoverSizeOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """RCS pattern over θ × φ (and frequency) written as an xarray Dataset in netCDF."""
@@ -563,6 +708,13 @@ def pattern(
                                    seed)
     if defects is not None:  # plate defects (issue 13); absent otherwise
         options["defects"] = defects
+    request = coating_request(coating, coating_plates, temperature_c, _freqs_or_none(freq))
+    if request is not None:  # layers on the plates (issue 24); absent otherwise
+        options["coating"] = request
+    slab = cover_request(cover, cover_tilt_deg, cover_distance, cover_size, temperature_c,
+                         _freqs_or_none(freq))
+    if slab is not None:  # a cover in front of the aperture (issue 24); absent otherwise
+        options["cover"] = slab
     reporter = Reporter(quiet)
     if workers is None and scheduler is None:
         ds = _solve(**options, reporter=reporter, name="pattern")

@@ -10,6 +10,7 @@ from validation.suites import (
     driveby_suite,  # noqa: F401
     estimators_suite,  # noqa: F401
     geometry_suite,  # noqa: F401
+    materials_suite,  # noqa: F401
     montecarlo_suite,  # noqa: F401
     non_orth_suite,  # noqa: F401
     reference_targets_suite,  # noqa: F401
