@@ -39,6 +39,7 @@ from rcs_solver.beams_faces import (
     PlanarParts,
     check_part_count,
     edge_neighbours,
+    part_labels,
     planar_parts,
 )
 from rcs_solver.grid import radar_basis
@@ -204,7 +205,7 @@ def _take_rows(rows: PartsRows, idx: np.ndarray) -> PartsRows:
 
 def solve_beams_pairs(vertices_m, faces, freq_hz, theta_rad, phi_rad, targets=None, *,
                       max_bounces: int = 5, orders=None, max_parts: int = MAX_PARTS,
-                      threads: int | None = None):
+                      threads: int | None = None, coating=None):
     """Monostatic S of target ``targets[j]`` seen from ``(theta_rad[j], phi_rad[j])``, every j.
 
     ``vertices_m`` (G, V, 3) m: G realizations sharing ``faces`` (F, 3) (or (V, 3): one
@@ -212,7 +213,8 @@ def solve_beams_pairs(vertices_m, faces, freq_hz, theta_rad, phi_rad, targets=No
     one target all 0). Directions are pairs, not a grid. Returns ``(S_order, S, stats)``:
     ``S_order`` (N, n_freq, 4, 2, 2) complex m per bounce-order bucket (1, 2, 3, 4+) and
     (rx, tx), ``S`` the sum over ``orders``, ``stats`` counters (``pieces``, ``seconds``,
-    ``groups``: the topologies traced apart).
+    ``groups``: the topologies traced apart). ``coating``: a :class:`geometry.coating.Coating`
+    of ``faces`` (the same stacks on every target, issue 24).
     """
     t0 = time.perf_counter()
     freq = validate_frequencies(freq_hz)
@@ -241,7 +243,24 @@ def solve_beams_pairs(vertices_m, faces, freq_hz, theta_rad, phi_rad, targets=No
     r_hat, theta_hat, phi_hat = radar_basis(theta, phi)
     sums = np.zeros((n, len(freq), 4, 2, 2), dtype=np.complex128)
     pieces = 0
+    gammas = None
+    if coating is not None and coating.any:
+        from rcs_solver.layers import StackGammas
+
+        if len(coating.face_stack) != len(f):
+            raise InputError("coating", f"has {len(coating.face_stack)} triangle stacks for "
+                             f"{len(f)} triangles", len(coating.face_stack))
+        gammas = StackGammas(coating.resolved(freq), freq)
     for members, rows in groups:
+        coat = None
+        if gammas is not None:
+            part_stack = part_labels(planar_parts(verts[members[0]], f), verts[members[0]], f,
+                                     coating.face_stack)
+            if part_stack is None or len(part_stack) != rows.n_parts:
+                raise InputError("--coating-plates", "must coat whole flat plates for the "
+                                 "beams (a flat part carries two stacks); use --method rays",
+                                 coating.spec)
+            coat = (part_stack, gammas)
         local = np.full(len(verts), -1, dtype=np.int64)
         local[members] = np.arange(len(members))
         dirs = np.flatnonzero(np.isin(targets, members))
@@ -251,10 +270,11 @@ def solve_beams_pairs(vertices_m, faces, freq_hz, theta_rad, phi_rad, targets=No
         bounds = np.linspace(0, n_dir, n_blocks + 1).round().astype(int)
         counters = [{"pieces": 0} for _ in range(n_blocks)]
 
-        def run(i, dirs=dirs, bounds=bounds, rows=rows, local=local, counters=counters):
+        def run(i, dirs=dirs, bounds=bounds, rows=rows, local=local, counters=counters,
+                coat=coat):
             sl = dirs[bounds[i]:bounds[i + 1]]
             sums[sl] = trace_block(rows, r_hat[sl], theta_hat[sl], phi_hat[sl], k, mb,
-                                   counters[i], geo=local[targets[sl]])
+                                   counters[i], geo=local[targets[sl]], coat=coat)
 
         if n_blocks > 1 and threads > 1:
             with ThreadPoolExecutor(max_workers=min(threads, n_blocks)) as pool:

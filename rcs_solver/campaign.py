@@ -259,8 +259,9 @@ def plan_slot_directions(scene: SlotScene, slots: np.ndarray, theta_rad: np.ndar
 def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
                 rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
                 max_bounces: int = DEFAULT_MAX_BOUNCES, orders=None,
-                max_rays_per_batch: int | None = None) -> SlotSolution:
+                max_rays_per_batch: int | None = None, coating=None) -> SlotSolution:
     """Monostatic S of slot ``slots[j]`` seen from ``(theta_rad[j], phi_rad[j])``, for every j.
+    ``coating``: layer stacks on every realization's triangles (:func:`_solve_shared`).
 
     Directions are pairs (not a θ × φ grid). Same physics and settings as
     :func:`rcs_solver.solve`; the phase reference is each realization's reflector-frame origin.
@@ -271,7 +272,7 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     sol, redo = _solve_shared(scene, freq_hz, slots, theta_rad, phi_rad,
                               rays_per_wavelength=rays_per_wavelength,
                               max_bounces=max_bounces, orders=orders,
-                              max_rays_per_batch=max_rays_per_batch)
+                              max_rays_per_batch=max_rays_per_batch, coating=coating)
     sol.stats["isolated_resolves"] = int(len(redo))
     if len(redo) == 0:
         return sol
@@ -286,7 +287,7 @@ def solve_slots(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
                                      theta[rows], phi[rows],
                                      rays_per_wavelength=rays_per_wavelength,
                                      max_bounces=max_bounces, orders=orders,
-                                     max_rays_per_batch=max_rays_per_batch)
+                                     max_rays_per_batch=max_rays_per_batch, coating=coating)
         if len(again):  # cannot happen: a one-slot scene holds nothing else to hit
             raise RuntimeError(f"a realization of slot {int(s)} is hit outside its own bounding "
                                f"sphere of {scene.radius_m:g} m: raise the SlotScene radius_m")
@@ -319,9 +320,12 @@ def crossing_directions(scene: SlotScene, slots, r_hat: np.ndarray, margin_m: fl
 def _solve_shared(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
                   rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
                   max_bounces: int = DEFAULT_MAX_BOUNCES, orders=None,
-                  max_rays_per_batch: int | None = None) -> tuple[SlotSolution, np.ndarray]:
+                  max_rays_per_batch: int | None = None,
+                  coating=None) -> tuple[SlotSolution, np.ndarray]:
     """The shared-scene solve of every direction, and the directions that must be solved
-    alone (their lines pass another slot, or a ray hit another slot)."""
+    alone (their lines pass another slot, or a ray hit another slot). ``coating``: the
+    :class:`geometry.coating.Coating` of one realization's triangles (``scene.faces``),
+    the same on every slot; the rays are then traced once per frequency."""
     import drjit as dr
     import mitsuba as mi
 
@@ -362,29 +366,44 @@ def _solve_shared(scene: SlotScene, freq_hz, slots, theta_rad, phi_rad, *,
     crossing = crossing_directions(scene, slots, plan.r_hat, 2.0 * spacing_m)
     foreign_dirs = [np.zeros(0, dtype=np.int64)]
     mode = dr.ReduceMode.Local if scene.cuda else dr.ReduceMode.Auto
+    passes = [(slice(None), None)]
+    if coating is not None and coating.any:
+        from rcs_solver.api import at_frequency
+        from rcs_solver.ray_layers import RayMaterial
+
+        if len(coating.face_stack) != len(scene.faces):
+            raise InputError("coating", f"has {len(coating.face_stack)} triangle stacks for "
+                             f"realizations of {len(scene.faces)} triangles",
+                             len(coating.face_stack))
+        resolved = coating.resolved(freq)
+        stacks = np.tile(np.asarray(coating.face_stack), scene.n_slots)
+        passes = [(slice(f, f + 1), RayMaterial.build(stacks, at_frequency(resolved, f),
+                                                      freq[f])) for f in range(len(freq))]
     for batch in batches(plan, int(max_rays_per_batch)):
         dirs = batch_directions(plan, batch)
-        acc = Accumulator(batch.n_dirs, k, scene.cuda)
         cb = np.ascontiguousarray(c[batch.dir_start:batch.dir_stop], dtype=np.float32)
         centers = mi.Vector3f(mi.Float(cb[:, 0]), mi.Float(cb[:, 1]), mi.Float(cb[:, 2]))
         foreign = dr.zeros(mi.UInt32, batch.n_dirs)
+        for freqs, material in passes:
+            acc = Accumulator(batch.n_dirs, k[freqs], scene.cuda)
 
-        def on_hits(hits, acc=acc, centers=centers, foreign=foreign):
-            acc.add_hits(hits, launch_dev)
-            own = dr.gather(mi.Vector3f, centers, hits.dir_index)
-            away = dr.squared_norm(mi.Vector3f(hits.x_m) - own) > r2_dev
-            dr.scatter_reduce(dr.ReduceOp.Add, foreign, mi.UInt32(1), hits.dir_index,
-                              active=away, mode=mode)
+            def on_hits(hits, acc=acc, centers=centers, foreign=foreign):
+                acc.add_hits(hits, launch_dev)
+                own = dr.gather(mi.Vector3f, centers, hits.dir_index)
+                away = dr.squared_norm(mi.Vector3f(hits.x_m) - own) > r2_dev
+                dr.scatter_reduce(dr.ReduceOp.Add, foreign, mi.UInt32(1), hits.dir_index,
+                                  active=away, mode=mode)
 
-        result = trace_batch(target, batch, dirs, mb, on_hits, launch_dev, offset_dev)
-        sums[batch.dir_start:batch.dir_stop] += acc.to_numpy()
+            result = trace_batch(target, batch, dirs, mb, on_hits, launch_dev, offset_dev,
+                                 material=material)
+            sums[batch.dir_start:batch.dir_stop, freqs] += acc.to_numpy()
+            for key in TRACE_COUNTERS:
+                counters[key] += result[key]
         per_dir = np.asarray(foreign, dtype=np.int64)
         counters["foreign_hits"] += int(per_dir.sum())
         foreign_dirs.append(batch.dir_start + np.flatnonzero(per_dir))
         counters["rays"] += batch.n_rays
         counters["batches"] += 1
-        for key in TRACE_COUNTERS:
-            counters[key] += result[key]
     redo = np.union1d(crossing, np.concatenate(foreign_dirs)).astype(np.int64)
     # -jk/sqrt(4 pi) and the phase reference: scene coordinates are x_ref - c0 + c_s.
     shift = scene.box_centers_m[slots] - c
@@ -427,7 +446,7 @@ def solve_realizations(scene: SlotScene, vertices_m, freq_hz, theta_rad, phi_rad
                        targets=None, method: str = "rays",
                        rays_per_wavelength: float = DEFAULT_RAYS_PER_WAVELENGTH,
                        max_bounces: int = DEFAULT_MAX_BOUNCES, orders=None,
-                       max_rays_per_batch: int | None = None) -> SlotSolution:
+                       max_rays_per_batch: int | None = None, coating=None) -> SlotSolution:
     """Monostatic S of realization ``targets[j]`` (rows of ``vertices_m``, (G, V, 3) m in their
     reflector frames, the topology of ``scene.faces``) from ``(theta_rad[j], phi_rad[j])``.
 
@@ -437,6 +456,8 @@ def solve_realizations(scene: SlotScene, vertices_m, freq_hz, theta_rad, phi_rad
     by :func:`solve_slots`; "beams": all at once by
     :func:`rcs_solver.beams_batch.solve_beams_pairs` (exact; the scene is not used). Either way
     the result is that of standalone solves; ``stats["method"]`` names the engine.
+    ``coating``: a :class:`geometry.coating.Coating` of one realization's triangles (the
+    same stacks on every realization, issue 24), for either engine.
     """
     verts = np.asarray(vertices_m, dtype=np.float64)
     if verts.ndim == 2:
@@ -453,11 +474,12 @@ def solve_realizations(scene: SlotScene, vertices_m, freq_hz, theta_rad, phi_rad
 
         s_order, s_sel, stats = solve_beams_pairs(verts, scene.faces, freq_hz, theta, phi,
                                                   targets, max_bounces=max_bounces,
-                                                  orders=orders)
+                                                  orders=orders, coating=coating)
         stats.update(rays=0, isolated_resolves=0, method="beams")
         return SlotSolution(s_order, s_sel, np.zeros(n, dtype=np.int64), stats)
     settings = {"rays_per_wavelength": rays_per_wavelength, "max_bounces": max_bounces,
-                "orders": orders, "max_rays_per_batch": max_rays_per_batch}
+                "orders": orders, "max_rays_per_batch": max_rays_per_batch,
+                "coating": coating}
     used = np.unique(targets)
     out = None
     for g0 in range(0, len(used), scene.n_slots):

@@ -96,10 +96,11 @@ def sidecar_dict(request: CoatingRequest, plates) -> dict:
     """The sidecar of a coated mesh: the layers, the coated plates, every plate's plane (name,
     a point and the normal, m) so that ``--mesh`` can find their triangles again."""
     from geometry.materials import coating_to_dict
+    from rcs_solver.api import package_version
 
-    body = coating_to_dict(request.layers, list(request.plates) if request.plates else None,
-                           request.temperature_c)
-    body["format"] = SIDECAR_FORMAT
+    body = {"written_by": f"cornercal {package_version()}", "format": SIDECAR_FORMAT}
+    body.update(coating_to_dict(request.layers, list(request.plates) if request.plates else None,
+                                request.temperature_c))
     body["spec"] = request.spec
     body["plate_planes"] = [{"name": p.name, "point": [float(v) for v in p.vertices_m[0]],
                              "normal": [float(v) for v in p.normal]} for p in plates]

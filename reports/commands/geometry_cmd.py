@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.coating_options import CoatingOpt, CoatingPlatesOpt, TemperatureOpt
 from reports.commands.target_options import (
     BowOpt,
     CorrOpt,
@@ -55,6 +56,9 @@ def geometry(
     corr_mm: CorrOpt = None,
     seam_gap_mm: SeamOpt = None,
     seed: DefectSeedOpt = 0,
+    coating: CoatingOpt = None,
+    coating_plates: CoatingPlatesOpt = None,
+    temperature_c: TemperatureOpt = 20.0,
     out: Annotated[Path | None, typer.Option(
         "--out", help="Write the model: .step/.stp (CAD, mm) or .stl/.ply/.obj (mesh, m); "
                       "an existing file is replaced only if cornercal wrote it.")] = None,
@@ -63,15 +67,22 @@ def geometry(
     )] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the inspection as JSON.")] = False,
 ) -> None:
-    """Build a reflector or reference target (or read a user's model), export and inspect it."""
+    """Build a reflector or reference target (or read a user's model), export and inspect it.
+
+    With --coating and --out, the layers go beside the model in FILE.coating.json, which
+    --mesh FILE reads back (the coated part round-trips)."""
     from geometry.inspect import inspect_mesh, to_report_units
     from geometry.io import output_format, write_mesh, write_step
     from reports.atomic import atomic_path, check_writable
+    from reports.commands.coating_options import coating_request, sidecar_path
 
     fmt = None
+    request = coating_request(coating, coating_plates, temperature_c)
     if out is not None:
         fmt = output_format(out)
         check_writable(out)
+        if request is not None:
+            check_writable(sidecar_path(out), "--out")
     if out is None and not inspect:
         inspect = True  # nothing else to do: show what the options describe
     defects = defects_from_options(bow_mm, flatness_mm, roughness_um, corr_mm, seam_gap_mm,
@@ -92,6 +103,15 @@ def geometry(
                          "written as .stl, .ply or .obj)", str(out))
     model = choice.mesh()
     report = to_report_units(inspect_mesh(model, choice.kind)) if inspect else None
+    sidecar = None
+    if request is not None:
+        from reports.commands.coating_options import mesh_coating, sidecar_dict
+
+        plates = choice.target.plates() if choice.target is not None and \
+            hasattr(choice.target, "plates") else []
+        # the coating must land on the model's triangles (unknown plate names refused here)
+        mesh_coating(request, None, model, plates or None, choice.defects is not None)
+        sidecar = sidecar_dict(request, plates)
 
     if out is not None:
         with atomic_path(out) as tmp:
@@ -105,14 +125,35 @@ def geometry(
                 write_step(target_shape(choice.target), tmp)
             else:
                 write_mesh(model, tmp)
-        typer.echo(f"wrote {out}", err=True)
+        _write_sidecar(out, sidecar)
+        typer.echo(f"wrote {out}" + (f" and {sidecar_path(out).name}" if sidecar else ""),
+                   err=True)
     if report is not None and choice.defects is not None:
         report["defects"] = choice.defects.as_dict()  # what was asked, beside what is measured
+    if report is not None and request is not None:
+        report["coating"] = {"spec": request.spec, "plates": list(request.plates or []) or
+                             "all", "temperature_c": request.temperature_c}
     if report is not None:
         if as_json:
             typer.echo(json.dumps(report))
         else:
             _print_report(report)
+
+
+def _write_sidecar(out: Path, sidecar: dict | None) -> None:
+    """Write the coating sidecar of ``out`` (atomically), or, for an uncoated model, remove a
+    sidecar of ours left beside ``out`` by an earlier coated export (it would coat the new
+    model when read back); a file of that name not written by cornercal is left alone."""
+    from reports.atomic import atomic_path, written_by_cornercal
+    from reports.commands.coating_options import sidecar_path
+
+    path = sidecar_path(out)
+    if sidecar is None:
+        if path.is_file() and written_by_cornercal(path):
+            path.unlink()
+        return
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(sidecar, indent=1), encoding="utf-8")
 
 
 def _print_report(report: dict) -> None:

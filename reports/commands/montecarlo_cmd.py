@@ -95,6 +95,14 @@ def montecarlo(
         "auto", "--method", help="engine: rays, beams (exact polygon beams, flat plates) or "
         "auto (beams unless plate defects make the plates curved). The store's 'method' and "
         "the JSON say which ran."),
+    coating: str = typer.Option(
+        None, "--coating", help="layers on the plates, from the air side down "
+        "(MATERIAL:THICKNESS, comma list: powder:80um,water:100um; µm, um or mm): every "
+        "realization carries them, the ideal stays the bare reflector"),
+    coating_plates: str = typer.Option(
+        None, "--coating-plates", help="coat only these plates (xy, yz, zx); default all"),
+    temperature_c: float = typer.Option(20.0, "--temperature-c",
+                                        help="temperature of the layers in °C"),
     json_out: bool = typer.Option(False, "--json", help="print the fits as JSON"),
     no_progress: bool = typer.Option(False, "--quiet", "--no-progress", help=QUIET_HELP),
     workers: int | None = typer.Option(None, "--workers", help=WORKERS_HELP),
@@ -137,7 +145,8 @@ def montecarlo(
         **plate_kw,
         polarization=polarization.upper(), rays_per_wavelength=rays_per_wavelength,
         orders=",".join(o.strip() for o in orders.split(",")), chunk_size=chunk_size,
-        method=method,
+        method=method, coating=coating or "", coating_plates=coating_plates or "",
+        temperature_c=temperature_c,
     ).validate()
     store.check(Path(out), config)  # another campaign's store: refused before any cluster
 

@@ -62,6 +62,7 @@ from typing import Annotated
 import typer
 
 from geometry.errors import InputError
+from reports.commands.coating_options import CoatingOpt, CoatingPlatesOpt, TemperatureOpt
 from reports.commands.progress import QuietOpt
 
 RINGS = (0.5, 1.0)
@@ -99,10 +100,12 @@ def _directions(frame, offsets):
     return np.array(th), np.array(ph)
 
 
-def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays", progress=None):
+def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays", progress=None,
+                coating=None):
     """σ_VV (n_dir, n_freq), m², at the direction pairs ``(theta[i], phi[i])`` over all
     frequencies, by the engine ``method`` ("rays" or "beams", already resolved): beams trace
-    every pair in one call, rays one direction at a time (their grid is θ × φ)."""
+    every pair in one call, rays one direction at a time (their grid is θ × φ). ``coating``:
+    the part's layers (:class:`geometry.coating.Coating` of its triangles)."""
     import numpy as np
 
     from rcs_solver.api import solve_method
@@ -111,13 +114,14 @@ def _solve_dirs(mesh, freqs, theta, phi, rpw, method: str = "rays", progress=Non
 
     if method == "beams":
         _, s, _ = solve_beams_pairs(np.asarray(mesh.vertices), np.asarray(mesh.faces), freqs,
-                                    theta, phi)
+                                    theta, phi, coating=coating)
         if progress is not None:
             progress(len(theta))
         return np.abs(s[:, :, 0, 0]) ** 2
     out = np.empty((len(theta), len(freqs)))
     for i, (t, p) in enumerate(zip(theta, phi, strict=True)):
-        sol = solve_method(mesh, freqs, [t], [p], method=method, rays_per_wavelength=rpw)
+        sol = solve_method(mesh, freqs, [t], [p], method=method, rays_per_wavelength=rpw,
+                           coating=coating)
         out[i] = np.abs(total_amplitude(sol.s_order, sol.orders)[:, 0, 0, 0, 0]) ** 2
         if progress is not None:
             progress(1)
@@ -380,10 +384,14 @@ def part_kind(measured: dict, target: str | None) -> str:
 def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget_db: float,
                 window_deg: float, band_points: int = 3, rays_per_wavelength: float = 10.0,
                 target: str | None = None, drawing: dict | None = None,
-                advice_limits: str = "table", method: str = "auto", reporter=None) -> dict:
+                advice_limits: str = "table", method: str = "auto", reporter=None,
+                coating=None) -> dict:
     """Measure, solve, compare: the sign-off record (SI inside, report units in the record).
     ``reporter`` (:class:`reports.commands.progress.Reporter`; None: silent): the estimate
-    line, once the part is read and its engine known, and a bar over the directions."""
+    line, once the part is read and its engine known, and a bar over the directions.
+    ``coating`` (:class:`reports.commands.coating_options.CoatingRequest`, or the part's
+    coating sidecar when None): the part's finish or weather; the reference stays the bare
+    perfect reflector, so the loss includes the layers'."""
     import numpy as np
 
     from geometry.fast_mesh import trihedral_mesh
@@ -404,7 +412,10 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
 
     # the engine that takes the part (auto: beams for flat plates, rays for a bowed or rough
     # one) solves the perfect reference too, so that the loss has no engine difference in it
-    engine, _ = resolve_method(mesh, method)
+    from reports.commands.coating_options import mesh_coating
+
+    coat = mesh_coating(coating, mesh_path, mesh)
+    engine, _ = resolve_method(mesh, method, coating=coat)
     from reports.commands.progress import Reporter, beams_seconds, rays_seconds
 
     rep = reporter if reporter is not None else Reporter(quiet=True)
@@ -422,7 +433,8 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
                  f"reference ({engine})", seconds)
     square = kind == "square-trihedral"
     with rep.bar(n_dir, "verify", "dir") as bar:
-        sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength, engine, bar.update)
+        sig_part = _solve_dirs(mesh, freqs, th_p, ph_p, rays_per_wavelength, engine, bar.update,
+                               coat)
         sig_ref = _solve_dirs(trihedral_mesh((leg_m,) * 3, square=square), freqs, th_0, ph_0,
                               rays_per_wavelength, engine, bar.update)
     loss = sig_part / sig_ref
@@ -448,6 +460,7 @@ def verify_part(mesh_path: Path, unit: str | None, leg_m: float, band_hz, budget
             "band_ghz": [lo / 1e9, hi / 1e9], "freqs_ghz": (freqs / 1e9).tolist(),
             "loss_budget_db": budget_db, "window_deg": window_deg,
             "rays_per_wavelength": rays_per_wavelength, "method": engine,
+            "coating": None if coat is None else coat.attrs(),
             "directions": [{"offset_deg": math.degrees(o), "azimuth_deg": math.degrees(a)}
                            for o, a in offsets],
             "loss_db": (10 * np.log10(np.maximum(loss, 1e-30))).tolist(),
@@ -574,6 +587,9 @@ def verify(
         "--advice-limits", help="table: the advice limits of flatness, seam and dihedral "
                                 "errors are the tolerance table's (solver, about a minute); "
                                 "laws: closed laws only, each labelled.")] = "table",
+    coating: CoatingOpt = None,
+    coating_plates: CoatingPlatesOpt = None,
+    temperature_c: TemperatureOpt = 20.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the sign-off as JSON.")] = False,
     report: Annotated[Path | None, typer.Option(
         "--report", help="Write a one-page HTML sign-off into this folder.")] = None,
@@ -616,9 +632,12 @@ def verify(
     # the estimate and the bar on a terminal only: in a CI log a bad part's error, or a
     # failure inside, stays the one line on stderr
     shown = reporter if sys.stderr.isatty() else Reporter(quiet=True)
+    from reports.commands.coating_options import coating_request
+
+    request = coating_request(coating, coating_plates, temperature_c, band_hz)
     record = verify_part(mesh, unit, leg, band_hz, loss_budget_db, window_deg, band_points,
                          rays_per_wavelength, target, drawing, advice_limits, method,
-                         reporter=shown)
+                         reporter=shown, coating=request)
     if report is not None:
         write_report(record, report)
         reporter.line(f"wrote {report}/index.html")

@@ -102,6 +102,13 @@ class CampaignConfig:
     # plate defects make them curved; the engine that runs is in the fingerprint when it is
     # beams (campaigns solved by rays keep the fingerprint they had before the option)
     method: str = "auto"
+    # layers on the plates (issue 24): a coating spec (geometry.materials.parse_coating), the
+    # plates it covers ("" = all) and the layers' temperature; "" = bare metal (absent from
+    # the fingerprint). Every realization carries it; the ideal stays the bare perfect
+    # reflector, so the loss factors include the layers' loss.
+    coating: str = ""
+    coating_plates: str = ""
+    temperature_c: float = 20.0
     chunk_size: int = DEFAULT_CHUNK
     phi_vehicle_min_rad: float = field(default_factory=lambda: _vehicle_range()[0])
     phi_vehicle_max_rad: float = field(default_factory=lambda: _vehicle_range()[1])
@@ -158,8 +165,29 @@ class CampaignConfig:
             raise InputError("--orders", "takes bounce orders among 1, 2, 3, 4",
                              self.orders) from None
         validate_settings(self.rays_per_wavelength, self.max_bounces, orders)
+        if self.coating:
+            from geometry.materials import parse_coating, resolve_layers
+
+            resolve_layers(parse_coating(self.coating), [self.freq_hz], self.temperature_c)
+        elif self.coating_plates:
+            raise InputError("--coating-plates", "needs --coating (the layers to put on them)",
+                             self.coating_plates)
         self.engine()
         return self
+
+    def coating_for(self, vertices_m, faces, loose: bool = False):
+        """The :class:`geometry.coating.Coating` of a realization mesh (the nominal trihedral's
+        plates name its triangles), or None without a coating."""
+        if not self.coating:
+            return None
+        from geometry.coating import coat_plates
+        from geometry.materials import parse_coating
+        from geometry.targets import Trihedral
+
+        plates = [p.strip() for p in self.coating_plates.split(",") if p.strip()] or None
+        return coat_plates(vertices_m, faces, parse_coating(self.coating),
+                           Trihedral((self.leg_m,) * 3).plates(), plates, self.temperature_c,
+                           self.coating, loose=loose)
 
     def engine(self) -> str:
         """The solver engine this campaign runs: "beams" or "rays" (``method`` resolved by
@@ -206,6 +234,9 @@ class CampaignConfig:
             for key in ("bow_m", "flatness_m", "roughness_rq_m", "corr_m", "seam_gap_m"):
                 d.pop(key)
         d.pop("method")
+        if not self.coating:  # bare campaigns keep the fingerprint they had
+            for key in ("coating", "coating_plates", "temperature_c"):
+                d.pop(key)
         if self.engine() == "beams":  # rays campaigns keep the fingerprint they had
             d["engine"] = "beams"
         return d
@@ -312,7 +343,9 @@ class CampaignSolver:
                          "orders": [int(o) for o in str(config.orders).split(",")],
                          "method": self.method}
         ideal = solve_realizations(self.single, v, config.freq_hz, [BORESIGHT_THETA_RAD],
-                                   [BORESIGHT_PHI_RAD], **self.settings)
+                                   [BORESIGHT_PHI_RAD], **self.settings)  # bare: the ideal
+        # every realization carries the coating (issue 24); the defect meshes get theirs below
+        self.coating = config.coating_for(v, self.faces)
         self.ideal_solution = ideal
         self.sigma_ideal_m2 = float(ideal.sigma_m2(*self.channel)[0, 0])
         self.slots = None
@@ -391,7 +424,7 @@ class CampaignSolver:
             th = np.concatenate([directions(p, draws)[0] for p in orient])
             ph = np.concatenate([directions(p, draws)[1] for p in orient])
             sol = self._solve(self.single, self.perfect_vertices_m, cfg.freq_hz, th, ph,
-                              **self.settings)
+                              **self.settings, coating=self.coating)
             self.rays += sol.stats["rays"]
             sig = self._sigma(sol) / self.sigma_ideal_m2
             for k, p in enumerate(orient):
@@ -401,7 +434,9 @@ class CampaignSolver:
             verts = self.meshes(p, draws)
             th, ph = directions(p, draws)
             scene = self._plate_scene() if "plates" in p else self.slots
-            sol = self._solve(scene, verts, cfg.freq_hz, th, ph, **self.settings)
+            coat = self.coating if "plates" not in p or self.coating is None else \
+                cfg.coating_for(verts[0], scene.faces, loose=True)
+            sol = self._solve(scene, verts, cfg.freq_hz, th, ph, **self.settings, coating=coat)
             self.rays += sol.stats["rays"]
             res = self._sigma(sol) / self.sigma_ideal_m2
             for name in groups[p]:
