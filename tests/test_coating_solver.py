@@ -228,3 +228,25 @@ def test_coated_part_round_trips_through_its_sidecar(tmp_path):
     # an uncoated export to the same path removes our stale sidecar
     assert _cli("geometry", "--leg", "0.1", "--out", str(out)).returncode == 0
     assert not sidecar.exists()
+
+
+def test_pool_in_the_corner():
+    # a level water surface in a cup-shaped corner: its triangle's corners lie on the edges at
+    # H / (e·ẑ) from the apex, the surface is level, and both engines see the same target
+    from geometry.pool import pool_triangle
+
+    tri = Trihedral(legs_m=(0.1, 0.1, 0.1), pose_rad=(-math.acos(1 / math.sqrt(3)), 0.0, 0.0))
+    surface = pool_triangle(tri, 0.004)
+    np.testing.assert_allclose(surface[:, 2], 0.004, atol=1e-15)
+    for corner in surface:  # on an edge: parallel to one of them
+        cos = np.abs(tri.edges() @ corner / np.linalg.norm(corner))
+        assert cos.max() > 1 - 1e-12
+    with pytest.raises(Exception, match="cup"):
+        pool_triangle(Trihedral(legs_m=(0.1, 0.1, 0.1)), 0.004)
+    res = _cli("rcs", "--leg", "0.1", "--pose-deg=-54.7356,0,0", "--theta-deg", "0",
+               "--phi-deg", "45", "--pool-mm", "5", "--json")
+    beams = json.loads(res.stdout)[0]
+    rays = json.loads(_cli("rcs", "--leg", "0.1", "--pose-deg=-54.7356,0,0", "--theta-deg", "0",
+                           "--phi-deg", "45", "--pool-mm", "5", "--method", "rays",
+                           "--json").stdout)[0]
+    assert abs(beams["VV_dbsm"] - rays["VV_dbsm"]) < 0.05

@@ -33,6 +33,10 @@ CoatingOpt = Annotated[str | None, typer.Option(
 CoatingPlatesOpt = Annotated[str | None, typer.Option(
     "--coating-plates", help="Coat only these plates (comma list of the target's plate "
                              "names: xy, yz, zx for a trihedral); default all.")]
+PoolOpt = Annotated[float | None, typer.Option(
+    "--pool-mm", help="Water standing in the lowest corner, depth in mm above the apex (the "
+                      "pose must make the corner a cup): a level water surface on a facet of "
+                      "its own, reflecting as a water half-space.")]
 TemperatureOpt = Annotated[float, typer.Option(
     "--temperature-c", help="Temperature of the layers in °C (default 20); each material's "
                             "model has its range (water −10 to 60).")]
@@ -45,13 +49,15 @@ SIDECAR_FORMAT = "cornercal-coating/1"
 
 @dataclass(frozen=True)
 class CoatingRequest:
-    """The coating the options ask for, parsed and checked (SI): ``layers`` (Layer tuple),
-    ``plates`` (names or None = all), ``temperature_c``, ``spec`` (as written)."""
+    """The coating the options ask for, parsed and checked (SI): ``layers`` (Layer tuple;
+    empty with a pool alone), ``plates`` (names or None = all), ``temperature_c``, ``spec`` (as
+    written), ``pool_m`` (water standing in the corner, m; 0 = none)."""
 
     layers: tuple
     plates: tuple | None
     temperature_c: float
     spec: str
+    pool_m: float = 0.0
 
 
 def check_temperature(temperature_c) -> float:
@@ -63,17 +69,29 @@ def check_temperature(temperature_c) -> float:
 
 
 def coating_request(coating: str | None, coating_plates: str | None = None,
-                    temperature_c: float = 20.0, freq_hz=None) -> CoatingRequest | None:
-    """The parsed request (None without ``--coating``). ``--coating-plates`` without
-    ``--coating`` is refused. With ``freq_hz`` given, every material is evaluated once at those
-    frequencies so that a temperature outside a model's range fails here."""
+                    temperature_c: float = 20.0, freq_hz=None,
+                    pool_mm: float | None = None) -> CoatingRequest | None:
+    """The parsed request (None without ``--coating`` and ``--pool-mm``). ``--coating-plates``
+    without ``--coating`` is refused. With ``freq_hz`` given, every material is evaluated once
+    at those frequencies so that a temperature outside a model's range fails here."""
     temperature = check_temperature(temperature_c)
+    pool_m = 0.0
+    if pool_mm is not None:
+        from geometry.pool import MAX_POOL_M
+
+        pool_m = float(pool_mm) * 1e-3
+        if not (math.isfinite(pool_m) and 0.0 < pool_m <= MAX_POOL_M):
+            raise InputError("--pool-mm", f"must be a depth within (0, {MAX_POOL_M * 1e3:g}] mm",
+                             pool_mm)
+    from geometry.materials import Layer, parse_coating, resolve_layers
+
+    if pool_m and freq_hz is not None:
+        resolve_layers([Layer("water", pool_m)], freq_hz, temperature, "--temperature-c")
     if coating is None:
         if coating_plates is not None:
             raise InputError("--coating-plates", "needs --coating (the layers to put on them)",
                              coating_plates)
-        return None
-    from geometry.materials import parse_coating, resolve_layers
+        return CoatingRequest((), None, temperature, "", pool_m) if pool_m else None
 
     layers = parse_coating(coating, "--coating")
     plates = None
@@ -84,7 +102,7 @@ def coating_request(coating: str | None, coating_plates: str | None = None,
                              coating_plates)
     if freq_hz is not None:
         resolve_layers(layers, freq_hz, temperature, "--temperature-c")
-    return CoatingRequest(tuple(layers), plates, temperature, coating)
+    return CoatingRequest(tuple(layers), plates, temperature, coating, pool_m)
 
 
 def sidecar_path(mesh_path) -> Path:
@@ -130,6 +148,32 @@ def read_sidecar(mesh_path) -> tuple[CoatingRequest, list] | None:
     return request, list(body.get("plate_planes") or [])
 
 
+def with_pool(request: CoatingRequest | None, target, solver_mesh, coating):
+    """(solver mesh, coating) with the pool's level water surface added as one more triangle
+    carrying a water half-space (:mod:`geometry.pool`), or both unchanged without a pool."""
+    if request is None or not request.pool_m:
+        return solver_mesh, coating
+    import numpy as np
+
+    from geometry.coating import Coating
+    from geometry.materials import Layer
+    from geometry.pool import pool_triangle
+    from rcs_solver.scene import MeshArrays
+
+    tri = pool_triangle(target, request.pool_m)
+    v = np.asarray(solver_mesh.vertices, float)
+    f = np.asarray(solver_mesh.faces)
+    mesh = MeshArrays(np.vstack([v, tri]), np.vstack([f, len(v) + np.arange(3)[None]]))
+    if coating is None:
+        coating = Coating((), np.zeros(len(f), dtype=np.int64), request.temperature_c, (), "")
+    stacks = tuple(coating.stacks) + ((Layer("water", request.pool_m),),)
+    half = tuple(coating.halfspace) + (False,) * (len(coating.stacks) - len(coating.halfspace))
+    face_stack = np.append(np.asarray(coating.face_stack), len(stacks))
+    spec = ",".join(x for x in (coating.spec, f"pool:{request.pool_m * 1e3:g}mm") if x)
+    return mesh, Coating(stacks, face_stack, coating.temperature_c, half + (True,), spec,
+                         coating.plates)
+
+
 def mesh_coating(request: CoatingRequest | None, mesh_path, solver_mesh, target_plates=None,
                  free_form: bool = False):
     """The :class:`geometry.coating.Coating` of ``solver_mesh`` (anything with vertices and
@@ -147,7 +191,7 @@ def mesh_coating(request: CoatingRequest | None, mesh_path, solver_mesh, target_
         found = read_sidecar(mesh_path)
         if found is not None:
             request, planes = found
-    if request is None:
+    if request is None or not request.layers:
         return None
     if target_plates is None and mesh_path is not None and planes is None:
         found = read_sidecar(mesh_path)

@@ -32,6 +32,7 @@ from reports.commands.coating_options import (
     CoverOpt,
     CoverSizeOpt,
     CoverTiltOpt,
+    PoolOpt,
     TemperatureOpt,
     coating_request,
     cover_request,
@@ -351,13 +352,14 @@ def _coated_solution(choice, mesh, freq_hz, freq, theta_rad, phi_rad, rays_per_w
     from rcs_solver import variant as variant_mod
     from rcs_solver.api import check_request_memory, resolve_method
     from rcs_solver.scene import bounding_sphere
-    from reports.commands.coating_options import mesh_coating
+    from reports.commands.coating_options import mesh_coating, with_pool
     from reports.commands.progress import beams_seconds
 
     solver_mesh = _solver_mesh(choice)
     plates = choice.target.plates() if choice.target is not None and \
         hasattr(choice.target, "plates") else None
     coat = mesh_coating(coating, mesh, solver_mesh, plates, _free_form(defects))
+    solver_mesh, coat = with_pool(coating, choice.target, solver_mesh, coat)
     attrs = {"kind": choice.kind, "source": choice.source}
     if choice.target is not None:
         attrs["spec"] = repr(choice.target)
@@ -568,6 +570,7 @@ def rcs(
     cover_tilt_deg: CoverTiltOpt = 0.0,
     cover_distance: CoverDistanceOpt = None,
     cover_size: CoverSizeOpt = None,
+    pool_mm: PoolOpt = None,
     as_json: Annotated[bool, typer.Option(
         "--json", help="Print one JSON record per (freq, theta, phi).")] = False,
     batch: Annotated[Path | None, typer.Option(
@@ -600,7 +603,7 @@ def rcs(
                                                           corr_mm, seam_gap_mm, seed),
                     method=method, reporter=Reporter(quiet), name="rcs",
                     coating=coating_request(coating, coating_plates, temperature_c,
-                                            _freqs_or_none(freq)),
+                                            _freqs_or_none(freq), pool_mm),
                     cover=cover_request(cover, cover_tilt_deg, cover_distance, cover_size,
                                         temperature_c, _freqs_or_none(freq)))
     recs = sol.records()
@@ -632,7 +635,8 @@ def _batch_solve(params: dict) -> list[dict]:
     params["coating"] = coating_request(params.pop("coating", None),
                                         params.pop("coating_plates", None),
                                         params.pop("temperature_c", 20.0),
-                                        _freqs_or_none(params.get("freq", "77e9")))
+                                        _freqs_or_none(params.get("freq", "77e9")),
+                                        params.pop("pool_mm", None))
     params["cover"] = cover_request(params.pop("cover", None),
                                     params.pop("cover_tilt_deg", 0.0) or 0.0,
                                     params.pop("cover_distance", None),
@@ -689,6 +693,7 @@ def pattern(
     cover_tilt_deg: CoverTiltOpt = 0.0,
     cover_distance: CoverDistanceOpt = None,
     cover_size: CoverSizeOpt = None,
+    pool_mm: PoolOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """RCS pattern over θ × φ (and frequency) written as an xarray Dataset in netCDF."""
@@ -708,7 +713,8 @@ def pattern(
                                    seed)
     if defects is not None:  # plate defects (issue 13); absent otherwise
         options["defects"] = defects
-    request = coating_request(coating, coating_plates, temperature_c, _freqs_or_none(freq))
+    request = coating_request(coating, coating_plates, temperature_c, _freqs_or_none(freq),
+                              pool_mm)
     if request is not None:  # layers on the plates (issue 24); absent otherwise
         options["coating"] = request
     slab = cover_request(cover, cover_tilt_deg, cover_distance, cover_size, temperature_c,
