@@ -208,7 +208,12 @@ def run(profile: str) -> SuiteResult:
                  "the ratio; what remains is float32 rounding and the Γ table's "
                  "interpolation (< 1e-5 relative)"))
 
-    ds = xr.Dataset({"triple_bounce_loss_db": ("coating", [-rows[k] for k in rows])},
+    ds = xr.Dataset({"triple_bounce_loss_db": ("coating", [-rows[k] for k in rows],
+                                               {"units": "dB", "long_name": "triple-bounce "
+                                                "loss at boresight (VV, beams)"})},
                     coords={"coating": list(rows)},
-                    attrs={"freq_hz": F_HZ, "leg_m": LEG_M, "temperature_c": 20.0})
+                    attrs={"freq_hz": F_HZ, "leg_m": LEG_M, "temperature_c": 20.0,
+                           "figure_kind": "table",
+                           "caption": "Loss of the 0.1 m trihedral's triple bounce at "
+                                      "boresight, 77 GHz, 20 °C, every plate coated."})
     return SuiteResult(checks, {"coated_trihedral": ds})
