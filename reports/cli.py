@@ -81,7 +81,8 @@ COMMAND_MODULE_OF = {"geometry": "geometry_cmd", "rcs": "rcs_cmd", "pattern": "r
                      "bench": "rcs_cmd", "size": "size_cmd", "estimate": "estimate_cmd",
                      "report": "report_cmd", "validate": "validate_cmd",
                      "montecarlo": "montecarlo_cmd", "tolerance": "tolerance_cmd",
-                     "deploy": "deploy_cmd", "driveby": "driveby_cmd", "verify": "verify_cmd"}
+                     "deploy": "deploy_cmd", "driveby": "driveby_cmd", "verify": "verify_cmd",
+                     "fleet": "fleet_cmd", "weather": "weather_cmd"}
 
 
 def invoked_command(argv: list[str]) -> str | None:

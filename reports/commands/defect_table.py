@@ -27,6 +27,8 @@ def _version() -> str:
 
 def limit_text(row: dict) -> str:
     text = f"{row['limit']:.3g} {UNIT_TEXT[row['unit']]}"
+    if row["defect"] == "coating":
+        text = f"{row['material']} {row['limit']:.4g} µm"
     if row["defect"] == "dihedral":
         text += f" ({row['limit_deg']:.3f}°)"
     if row["defect"] == "roughness":
@@ -50,7 +52,8 @@ def to_csv(table: dict) -> str:
     cols = ["leg_m", "defect", "limit", "unit", "limit_deg", "limit_ra_um", "corr_mm",
             "worst_loss_db", "confidence", "confidence_kind", "confidence_target",
             "fraction_within", "passes", "realizations", "at_limit", "statistic",
-            "limit_any_surface", "limit_random", "deciding_shape", "deciding_loss_db"]
+            "limit_any_surface", "limit_random", "deciding_shape", "deciding_loss_db",
+            "material", "temperature_c", "grid_step_um"]
     w.writerow(["section"] + cols + [CSV_MARK_COLUMN])
     version = _version()
     for r in table["rows"]:
@@ -61,19 +64,19 @@ def to_csv(table: dict) -> str:
                     "one-sided Clopper-Pearson lower bound, independent sample",
                     table["settings"]["confidence"], c["fraction_within"], None,
                     c["realizations"], None, "all defects at their limits", None, None, None,
-                    None, version])
+                    None, None, None, None, version])
         w.writerow(["combined_scaled", c["leg_m"], "+".join(c["defects"]), c["scale"],
                     "x table limits", None, None, None, c["scaled_loss_db_at_confidence"],
                     c["scaled_confidence"], "one-sided Clopper-Pearson lower bound",
                     table["settings"]["confidence"], None, None, c["realizations"], None,
                     "the common scale of all limits that meets the budget", None, None, None,
-                    None, version])
+                    None, None, None, None, version])
     for c in table.get("classes", []):
         w.writerow([f"class {c['standard']}", c["leg_m"], f"{c['quantity']} {c['class']}",
                     c["value"], c["unit"], None, None, None, c["worst_loss_db"],
                     c.get("confidence"), c["basis"], table["settings"]["confidence"], None,
                     None, None, None, "meets" if c["meets_budget"] else "fails", None, None,
-                    None, None, version])
+                    None, None, None, None, None, version])
     return buf.getvalue()
 
 
@@ -83,6 +86,17 @@ def to_markdown(table: dict) -> str:
               f"{s['confidence']:g} at {s['cp_level']:g} is {s['realizations_minimum']}"
               + (f"; raised from the {s['realizations_asked']} asked" if
                  0 < s["realizations_asked"] < s["realizations"] else "") + ")")
+    if table["rows"] and all(r["defect"] == "coating" for r in table["rows"]):
+        head = (f"Loss budget {s['loss_budget_db']:g} dB at every frequency of "
+                f"{s['band_ghz'][0]:g}–{s['band_ghz'][1]:g} GHz, VV and HH, boresight: "
+                "uniform coatings, solved exactly (beam engine), no Monte Carlo and no "
+                "confidence level.")
+        lines = [MARKDOWN_MARK, "# cornercal tolerance: limits in a drawing's units", "", head,
+                 "", "| leg (m) | defect | limit | what the limit is | worst loss (dB) "
+                 "| confidence |", "|---|---|---|---|---|---|"]
+        lines += [f"| {r['leg_m']:g} | coating | {limit_text(r)} | {r['statistic']} | "
+                  f"{r['worst_loss_db']:.2f} | deterministic |" for r in table["rows"]]
+        return "\n".join(lines + _coating_lines(table["rows"])) + "\n"
     lines = [
         MARKDOWN_MARK,
         "# cornercal tolerance: limits in a drawing's units",
@@ -127,6 +141,7 @@ def to_markdown(table: dict) -> str:
         for r in flat:
             for f in r.get("findings", []):
                 lines.append(f"- finding (l = {r['leg_m']:g} m): {f}")
+    lines += _coating_lines(table["rows"])
     if table.get("combined"):
         lines += ["", "## Combined: all defects at their limits (independent sample, seed "
                   f"{s['combined_seed']})", ""]
@@ -154,6 +169,31 @@ def to_markdown(table: dict) -> str:
                   "class meets when its zone is within it and, solved at the class's zone, "
                   "every family shape and the random shapes stay within budget."]
     return "\n".join(lines) + "\n"
+
+
+def _coating_lines(rows) -> list[str]:
+    """The markdown section of the coating rows: the set of parts each limit holds for, the
+    first crossing, and the grid."""
+    coats = [r for r in rows if r["defect"] == "coating"]
+    if not coats:
+        return []
+    lines = ["", "## Coatings: exact, deterministic (uniform finish, no Monte Carlo)", ""]
+    for r in coats:
+        lines.append(
+            f"- l = {r['leg_m']:g} m, {r['material']}: {'≥ ' if r['at_limit'] else ''}"
+            f"{r['limit']:.4g} µm (worst loss there {r['worst_loss_db']:.3f} dB at "
+            f"{r['worst_freq_ghz']:.2f} GHz). Holds for {r['holds_for']}. The loss is not "
+            "monotonic in thickness (the layer resonates every half wavelength in it): "
+            "the limit is the first crossing of the budget, and thicker coatings that "
+            f"pass again are not offered. Grid: {r['thickness_points']} thicknesses "
+            f"{r['grid_step_um']:.3g} µm apart (the standing-wave period in the layer at "
+            f"{r['band_ghz'][1]:g} GHz, normal incidence, / {r['points_per_period']}), "
+            f"the crossing bisected; largest change between neighbours "
+            f"{r['grid_largest_step_db']:.3f} dB, smallest margin below the limit "
+            f"{r['grid_smallest_margin_db']:.3f} dB; {len(r['freqs_ghz'])} frequencies."
+            + (" The material's values are rough (typical, no single source)."
+               if r.get("rough_value") else ""))
+    return lines
 
 
 def print_table(table: dict) -> None:
@@ -196,18 +236,20 @@ def _out_format(out: str | None) -> str | None:
 def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, seed,
                      rays_per_wavelength, band_points, defects, corr_mm, classes, combined,
                      json_out, out, no_progress, leg_mode, conservative,
-                     engine=None, method="auto") -> None:
+                     engine=None, method="auto", material=None, temperature_c=20.0) -> None:
     """``cornercal tolerance`` without ``--families``: parse, run, print and write.
 
     ``engine``: a context-manager factory (``engine_for(workers, scheduler)``) around the
-    table's solves; ``None``: in-process."""
+    table's solves; ``None``: in-process. The ``coating`` family (``material``, default
+    powder, at ``temperature_c``) is exact and deterministic: its rows come from
+    :func:`validation.weather.finish_limit`, one per leg, after the other defects' rows (the
+    combined row and the classes do not include it). ``band`` None: 76-81 GHz when coating is
+    the only family, else 76-77 GHz."""
     import math
     from pathlib import Path
 
-    import typer
-
     from geometry.errors import InputError
-    from reports.atomic import atomic_path, check_writable
+    from reports.atomic import check_writable
     from reports.commands.tolerance_cmd import parse_band, parse_legs
     from validation.montecarlo.defect_tolerance import (
         DEFECTS,
@@ -237,6 +279,28 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
         raise InputError("--corr-mm", "must be a correlation length > 0 mm", corr_mm)
     names = DEFECTS if defects is None else tuple(d.strip() for d in defects.split(",")
                                                    if d.strip())
+    coated = COATING in names
+    names = tuple(n for n in names if n != COATING)
+    if material is not None and not coated:
+        raise InputError("--material", "applies to --defects coating (the finish's material)",
+                         material)
+    if band is None:
+        band = "76-81" if coated and not names else "76-77"
+    if coated:
+        from geometry.materials import get_material
+        from reports.commands.coating_options import check_temperature
+
+        material = get_material("powder" if material is None else material, "--material").name
+        temperature_c = check_temperature(temperature_c)
+        get_material(material, "--material").evaluate(parse_band(band), temperature_c)
+        if not (isinstance(loss_budget_db, int | float) and math.isfinite(loss_budget_db)
+                and loss_budget_db > 0):
+            raise InputError("--loss-budget-db", "must be > 0 dB", loss_budget_db)
+    if not names:
+        _coating_only(leg=leg, band=band, loss_budget_db=loss_budget_db, material=material,
+                      temperature_c=temperature_c, json_out=json_out, out=out, fmt=fmt,
+                      no_progress=no_progress, confidence=confidence, seed=seed)
+        return
     config = DefectToleranceConfig(
         legs_m=parse_legs(leg), band_hz=parse_band(band), loss_budget_db=loss_budget_db,
         confidence=confidence, realizations=0 if realizations is None else realizations,
@@ -264,6 +328,19 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
             table = defect_tolerance_table(config, progress=bars.update)
     finally:
         bars.close()
+    if coated:
+        table["rows"] += coating_rows(config.legs_m, config.band_hz, loss_budget_db, material,
+                                      temperature_c, Reporter(quiet=no_progress))
+    _emit(table, json_out, out, fmt, reporter)
+
+
+def _emit(table: dict, json_out: bool, out, fmt, reporter) -> None:
+    from pathlib import Path
+
+    import typer
+
+    from reports.atomic import atomic_path
+
     if out is not None:
         text = {"csv": to_csv, "md": to_markdown, "json": to_json}[fmt](table)
         with atomic_path(Path(out)) as tmp:
@@ -273,3 +350,55 @@ def run_defect_table(*, leg, band, loss_budget_db, confidence, realizations, see
         typer.echo(json.dumps(table))
     elif out is None:
         print_table(table)
+
+
+#: The finish family of ``--defects`` (exact, deterministic; :mod:`validation.weather`).
+COATING = "coating"
+
+
+def coating_rows(legs_m, band_hz, loss_budget_db, material, temperature_c, reporter) -> list:
+    """One :func:`validation.weather.finish_limit` record per leg (a bar over the legs)."""
+    from reports.commands.progress import StageBar
+    from validation.weather import finish_limit
+
+    bars = StageBar(reporter, len(legs_m), "tolerance coating")
+    rows = []
+    try:
+        for leg in legs_m:
+            label = f"l={leg:g} m {material}"
+            rows.append(finish_limit(material, loss_budget_db, band_hz=band_hz, leg_m=leg,
+                                     temperature_c=temperature_c,
+                                     progress=lambda k, label=label: bars.update(label, k)))
+    finally:
+        bars.close()
+    return rows
+
+
+def _coating_only(*, leg, band, loss_budget_db, material, temperature_c, json_out, out, fmt,
+                  no_progress, confidence, seed) -> None:
+    """``--defects coating`` alone: the finish rows, no Monte Carlo."""
+    from reports.commands.progress import Reporter
+    from reports.commands.tolerance_cmd import parse_band, parse_legs
+
+    legs, band_hz = parse_legs(leg), parse_band(band)
+    reporter = Reporter(quiet=no_progress)
+    reporter.estimate(f"tolerance: {len(legs)} leg{'s' if len(legs) != 1 else ''} × coating "
+                      f"({material}), exact beam solves of a thickness grid",
+                      COATING_SECONDS * len(legs))
+    rows = coating_rows(legs, band_hz, loss_budget_db, material, temperature_c, reporter)
+    table = {"rows": rows, "combined": [], "classes": [],
+             "settings": {"legs_m": list(legs), "band_ghz": [b / 1e9 for b in band_hz],
+                          "freqs_ghz": rows[0]["freqs_ghz"], "loss_budget_db": loss_budget_db,
+                          "confidence": confidence, "cp_level": 0.95, "realizations": 1,
+                          "realizations_asked": 0, "realizations_minimum": 1,
+                          "required_within_budget": 1, "seed": seed, "combined_seed": seed + 1,
+                          "polarization": "VV and HH", "orders": "1,2,3,4",
+                          "rays_per_wavelength": 0.0, "method": "beams",
+                          "material": material, "temperature_c": temperature_c,
+                          "ra_rq": "coating only: deterministic, no Monte Carlo"}}
+    _emit(table, json_out, out, fmt, reporter)
+
+
+#: Cost model of one coating row (s): about 45 beam solves of a 3-triangle trihedral, each
+#: with about 120 frequencies (0.07 s each on one core of a 2-vCPU AMD EPYC).
+COATING_SECONDS = 3.0

@@ -187,8 +187,9 @@ def _print_table(records: list[dict]) -> None:
 
 def tolerance(
     leg: str = typer.Option(..., "--leg", help="leg lengths in m, comma list (e.g. 0.1,0.2)"),
-    band: str = typer.Option("76-77", "--band", help="radar band LO-HI in GHz, e.g. 76-77 "
-                             "(GHz here, Hz in rcs --freq)"),
+    band: str = typer.Option(None, "--band", help="radar band LO-HI in GHz, e.g. 76-77 "
+                             "(GHz here, Hz in rcs --freq); default 76-77, and 76-81 with "
+                             "--defects coating alone"),
     loss_budget_db: float = typer.Option(1.0, "--loss-budget-db",
                                          help="largest allowed RCS loss in dB (> 0; 1 = "
                                               "1 dB below the ideal)"),
@@ -213,7 +214,16 @@ def tolerance(
         None, "--defects",
         help="the drawing-units table (default when --families is not given): a comma list "
              "of these defects: dihedral, leg, orientation, flatness, roughness, seam (default "
-             "all); limits in arcmin and degrees, mm, µm (Rq and Ra)"),
+             "all); limits in arcmin and degrees, mm, µm (Rq and Ra); and coating: the "
+             "largest uniform thickness of --material on all three plates (exact, "
+             "deterministic, in µm; not in the default)"),
+    material: str = typer.Option(
+        None, "--material", help="the finish of --defects coating: powder (default), paint, "
+                                 "any registered material (ptfe, pc, abs, pmma, dust, ice, "
+                                 "...) or custom(EPS,TAND)"),
+    temperature_c: float = typer.Option(
+        20.0, "--temperature-c", help="temperature of the coating in °C (default 20; each "
+                                      "material's model has its range)"),
     corr_mm: float = typer.Option(5.0, "--corr-mm",
                                   help="correlation length LC of the roughness (mm)"),
     classes: bool = typer.Option(
@@ -254,8 +264,13 @@ def tolerance(
                          defects=defects, corr_mm=corr_mm, classes=classes, combined=combined,
                          json_out=json_out, out=out, no_progress=no_progress,
                          leg_mode=leg_mode, conservative=conservative,
-                         engine=lambda: engine_for(workers, scheduler), method=method)
+                         engine=lambda: engine_for(workers, scheduler), method=method,
+                         material=material, temperature_c=temperature_c)
         return
+    if material is not None:
+        raise InputError("--material", "applies to --defects coating, not to --families",
+                         material)
+    band = "76-77" if band is None else band
     if defects is not None:
         raise InputError("--defects", "cannot be combined with --families (the legacy table)",
                          defects)

@@ -475,7 +475,114 @@ def run_sizing(profile: str) -> SectionResult:
     return SectionResult(sizing_records(), {"table24": ds}, tables)
 
 
+# -- weather and finishes (issue 24 §6): what a road operator looks at ---------------------------
+#
+# The loss of a wet 0.1 m trihedral against the water-film thickness at the band's frequencies
+# (the solver's total σ beside the GO triple bounce of validation.weather.go_reference), and
+# which finishes are safe: the largest uniform thickness of each material within 1 dB at
+# 76-81 GHz (validation.weather.finish_limit, first crossing). The checks of both against
+# closed forms are the weather suite's; this section checks its own figure's triple bounce
+# against GO.
+
+#: Finishes of the safe-thickness table, each searched up to 3 mm ("≥ 3 mm": never over budget).
+WEATHER_FINISHES = ("paint", "powder", "pc", "abs", "pmma", "ptfe", "dust")
+WEATHER_FREQS_HZ = (76e9, 77e9, 79e9, 81e9)
+WEATHER_BUDGET_DB = 1.0
+
+
+def weather_water_dataset(thickness_m=None, freqs_hz=WEATHER_FREQS_HZ, leg_m: float = 0.1,
+                          temperature_c: float = 20.0):
+    """The figure's dataset: loss (dB) of a water film against its thickness, one line per
+    frequency, the solver's total σ (VV) and the GO triple bounce (dashed); and the largest
+    |solver triple − GO| (dB), for the section's check."""
+    import numpy as np
+    import xarray as xr
+
+    from validation.weather import loss_grid
+    from validation.weather.go_reference import go_triple_db
+
+    d = np.linspace(0.0, 500e-6, 51) if thickness_m is None else np.asarray(thickness_m)
+    lg = loss_grid("water", d, list(freqs_hz), temperature_c=temperature_c, leg_m=leg_m)
+    go = go_triple_db("water", d, lg.freq_hz, temperature_c)
+    dev = float(np.max(np.abs(lg.boresight_db(True) - go)))
+    ds = xr.Dataset(
+        {"loss_db": (("freq", "thickness"), lg.boresight_db()[:, :, 0].T,
+                     {"units": "dB", "label": "solver, total σ (every bounce order)"}),
+         "go_triple_db": (("freq", "thickness"), go[:, :, 0].T,
+                          {"units": "dB", "label": "GO triple bounce (six paths)",
+                           "role": "reference"})},
+        coords={"freq": ("freq", lg.freq_hz, {"units": "Hz"}),
+                "thickness": ("thickness", d, {"units": "m",
+                                               "long_name": "water-film thickness"})},
+        attrs={"figure_kind": "line", "figure_x": "thickness", "figure_series": "freq",
+               "figure_ylabel": "loss 10 log10(σ_wet/σ_dry) [dB]",
+               "figure_title": f"Wet trihedral, l = {leg_m:g} m, boresight, "
+                               f"{temperature_c:g} °C",
+               "caption": f"A water film of uniform thickness on all three plates of the "
+                          f"{leg_m:g} m trihedral at boresight, {temperature_c:g} °C (Liebe "
+                          "1991 water), VV: the loss rises steeply from about 100 µm (each "
+                          "ray crosses the film six times on its three bounces) to a peak near "
+                          "the first resonance, then settles near the half-space value. Solid: "
+                          "the solver's total σ; dashed: geometric optics of the triple bounce "
+                          "with the per-bounce Γ of the characteristic matrices.",
+               "leg_m": leg_m, "temperature_c": temperature_c})
+    return ds, dev
+
+
+def weather_finish_rows(materials=WEATHER_FINISHES, budget_db: float = WEATHER_BUDGET_DB,
+                        max_thickness_m: float = 3e-3, leg_m: float = 0.1) -> list[list[str]]:
+    """The safe-finish table: per material the largest thickness within budget (total σ and
+    the triple bounce alone), the worst loss there and where, and the grid."""
+    from validation.weather import finish_limit
+
+    rows = []
+    for m in materials:
+        rec = finish_limit(m, budget_db, leg_m=leg_m, max_thickness_m=max_thickness_m)
+        tri = finish_limit(m, budget_db, leg_m=leg_m, max_thickness_m=max_thickness_m,
+                           basis="triple")
+        rows.append([m + (" (rough value)" if rec["rough_value"] else ""),
+                     f"{_at_least(rec)}{rec['limit']:.0f}", f"{_at_least(tri)}{tri['limit']:.0f}",
+                     f"{rec['worst_loss_db']:.2f} at {rec['worst_freq_ghz']:.2f} GHz",
+                     f"{rec['grid_step_um']:.1f} µm × {rec['thickness_points']}, "
+                     f"{len(rec['freqs_ghz'])} frequencies"])
+    return rows
+
+
+def _at_least(record: dict) -> str:
+    """"≥ " where the finish stayed within budget up to the largest thickness searched."""
+    return "≥ " if record["at_limit"] else ""
+
+
+def run_weather(profile: str) -> SectionResult:
+    """The wet-reflector figure and the safe-finish table (see above)."""
+    ds, dev = weather_water_dataset()
+    checks = [check_close(
+        "figure: water film 0-500 µm at 76/77/79/81 GHz, 20 °C: largest |solver triple-bounce "
+        "loss − GO| over the drawn curves", dev, 0.0, 1e-4, unit="dB",
+        source="validation.weather.go_reference (coated_corner's six GO paths, Γ by "
+               "characteristic matrices: no solver code)",
+        note="at boresight the six apertures are equal and every path one length: GO is exact; "
+             "the beam engine is exact PO in float64 (tolerance round-off)")]
+    table = Table(
+        "finishes", f"Which finishes are safe: the largest uniform thickness within "
+        f"{WEATHER_BUDGET_DB:g} dB at 76-81 GHz (0.1 m trihedral, boresight, VV and HH)",
+        ["material", "largest thickness, total σ [µm]", "triple bounce alone [µm]",
+         "worst loss at the limit [dB]", "thickness grid"], weather_finish_rows(),
+        note="First crossing of the budget: the loss of a layer on metal is not monotonic in "
+             "thickness (it resonates every half wavelength in the layer), so thicker coats may "
+             "pass again, and are not offered. Every grid thickness below the limit (64 per "
+             "standing-wave period in the layer at 81 GHz) is within budget; the crossing is "
+             "bisected. \"≥ 3000\": within budget up to 3 mm, the largest thickness searched. "
+             "The total σ includes the plates' own single- and double-bounce PO return, which "
+             "interferes with the triple bounce (±0.3 dB at 10 dB of loss); the triple-bounce "
+             "column is geometric optics' view. Paint, powder and dust are rough values "
+             "(geometry/materials.py).")
+    return SectionResult(checks, {"water_film": ds}, [table])
+
+
 SECTIONS: list[Section] = [
     Section("sizing", "Sizing: minimum RCS and leg length (seed chapter 2, Table 2.4, appendix A)",
             PROFILES, run_sizing),
+    Section("weathering", "Weather and finishes: the wet reflector and which finishes are safe "
+            "(issue 24 §6)", ("full",), run_weather),
 ]

@@ -16,4 +16,5 @@ from validation.suites import (
     reference_targets_suite,  # noqa: F401
     ruck_suite,  # noqa: F401
     taylor_suite,  # noqa: F401
+    weather_suite,  # noqa: F401
 )

@@ -108,8 +108,9 @@ def run(profile: str) -> SuiteResult:
     for ch, name, g, issue in ((0, "VV", g_te, 2.4), (1, "HH", g_tm, 4.6)):
         ratio_db = _db(abs(d_coat[ch, ch] / d_bare[ch, ch]) ** 2)
         checks.append(check_close(
-            f"90° dihedral, water 200 µm: double-bounce {name} loss vs |Γ_{'TE' if ch == 0 else 'TM'}"
-            "(45°)|⁴", ratio_db, _db(abs(g) ** 4), ROUNDOFF_DB, unit="dB", source=SOURCE,
+            f"90° dihedral, water 200 µm: double-bounce {name} loss vs "
+            f"|Γ_{'TE' if ch == 0 else 'TM'}(45°)|⁴", ratio_db, _db(abs(g) ** 4), ROUNDOFF_DB,
+            unit="dB", source=SOURCE,
             note="both bounces at 45°, E along the fold is TE, across it TM; the specular PO "
                  "of each footprint is the reflected wave, so the bounce carries Γ₁Γ₂"))
         checks.append(check_close(
