@@ -35,7 +35,12 @@ Tables (units in brackets; defaults in ``presets/appendix-a.toml``):
 - ``[estimation]``: q_nominal, q_alarm, false_alarms_per_1e6_km, snr_margin_db (frames whose
   predicted SNR is this far above the detection threshold are used), calibration_samples,
   calibration_patterns (manufactured reflectors of the loss model's own population, drawn
-  independently of the road's), confidence.
+  independently of the road's), confidence;
+- ``[weather]`` (optional: the preset has none, the defaults are
+  :data:`validation.driveby.weather.DEFAULTS`): rain ("none" | "all" | "START:END[,…]", each
+  bound a time with its unit s, min or h; or a list of such strings), film_median [length],
+  film_sigma_ln (sd of ln h), temperature_c (°C, the water's), radome_loss_db (L_rad, two-way,
+  during rain) — :mod:`validation.driveby.weather` has the meaning and the sources.
 """
 
 from __future__ import annotations
@@ -47,15 +52,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from geometry.errors import InputError
+from validation.driveby import weather as _weather
 from validation.driveby.quantities import parse_quantity
 
 PRESET_DIR = Path(__file__).parent / "presets"
-PRESETS = ("appendix-a",)
+PRESETS = ("appendix-a", "rainy-day")
 
 # kind: ("q", dimension, lo, hi) quantity | ("qa", dimension, lo, hi) quantity or "auto"
 #       ("n", lo, hi) number | ("na", lo, hi) number or "auto" | ("i", lo, hi) integer
 #       ("s", choices) | ("s*",) any string
-#       ("c",) complex as [re, im]
+#       ("c",) complex as [re, im] | ("r",) rain periods (validation.driveby.weather)
 INF = math.inf
 SCHEMA: dict[str, dict[str, tuple]] = {
     "meta": {"name": ("s*",), "source": ("s*",)},
@@ -117,7 +123,16 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "calibration_patterns": ("i", 1, 256),
         "confidence": ("n", 0.5, 0.9999),
     },
+    "weather": {
+        "rain": ("r",),
+        "film_median": ("q", "length", 1e-6, 1e-3),
+        "film_sigma_ln": ("n", 0.0, 1.5),
+        "temperature_c": ("n", -10.0, 60.0),
+        "radome_loss_db": ("n", 0.0, 40.0),
+    },
 }
+#: Tables a file (the preset included) may leave out: their keys' defaults (raw TOML values).
+OPTIONAL_TABLES: dict[str, dict] = {"weather": _weather.DEFAULTS}
 
 
 @dataclass(frozen=True)
@@ -175,6 +190,8 @@ def _value(where: str, spec: tuple, raw: object):
         if not isinstance(raw, str):
             raise InputError(where, "a string", raw)
         return raw
+    if kind == "r":
+        return _weather.parse_periods(raw, where)
     if kind == "c":
         ok = isinstance(raw, list) and len(raw) == 2 and all(
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
@@ -203,6 +220,9 @@ def parse(doc: dict, origin: str, base: dict | None = None) -> dict:
         for key, kspec in spec.items():
             if key in given:
                 out[table][key] = _value(f"{origin} [{table}].{key}", kspec, given[key])
+            elif base is None and table in OPTIONAL_TABLES:
+                out[table][key] = _value(f"{origin} [{table}].{key}", kspec,
+                                         OPTIONAL_TABLES[table][key])
             elif base is None:
                 raise InputError(f"{origin} [{table}].{key}", "missing key (the preset gives "
                                                              "every key)")
@@ -234,11 +254,15 @@ def _read(path: Path, where: str) -> dict:
 
 
 def load(config: str) -> DriveConfig:
-    """``appendix-a`` or a TOML file; a file's missing keys take the preset's values."""
+    """``appendix-a``, ``rainy-day`` or a TOML file; a file's (and the rainy-day preset's)
+    missing keys take appendix-a's values."""
     preset_doc = _read(PRESET_DIR / "appendix-a.toml", "appendix-a")
     base = parse(preset_doc, "appendix-a")
-    if config in PRESETS:
+    if config == "appendix-a":
         values, origin, folder = base, config, PRESET_DIR
+    elif config in PRESETS:  # the other presets: appendix-a with the keys they change
+        values = parse(_read(PRESET_DIR / f"{config}.toml", config), config, base)
+        origin, folder = config, PRESET_DIR
     else:
         path = Path(config)
         if not path.is_file():

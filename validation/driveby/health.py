@@ -28,6 +28,21 @@ variance is the prediction at Q = q_nominal (weights independent of the data: no
 data-dependent weights). L_i's distribution is the same weighted pass mean of σ_true/σ_nominal
 over a Monte Carlo of the manufacturer's population (:func:`simulate.calibration_samples`: its
 own manufactured reflectors, drawn independently of the road's, with fresh installation poses).
+
+**Rain** (:mod:`validation.driveby.weather`). In rain every echo is multiplied by the
+reflector's wet factor W (its film, its aspect) and the wet radome's 10^(−L_rad/10). The
+estimators above know nothing of it (``weather="ignore"``, what they always did): they read it
+as a radar that lost sensitivity, Q̂ ≈ Q · 10^(−L_rad/10) · E[W̄] on a fully rainy drive (scale
+equivariance of eq. 4.29: Q and L enter only as Q L_i). :data:`WEATHER_MODES` adds two that know
+which frames are in rain, L_rad and the film distribution (not each reflector's film):
+
+- ``"drop"``: rain frames are left out (the wipers are on); unbiased, at the cost of the data;
+- ``"correct"`` (extended model): each rain frame's predicted σ is multiplied by the nominal
+  reflector's expected wet factor E_h[W] at its aspect and by 10^(−L_rad/10)
+  (:func:`weather_arrays`), and the targets seen in rain take the loss distribution widened by
+  the film distribution (:func:`validation.driveby.simulate.wet_calibration_samples`); a pass
+  that is partly wet keeps its frames of the weather that carries most of its weight. Dry and
+  wet targets together: one likelihood with two loss models (:class:`GroupedLoss`).
 """
 
 from __future__ import annotations
@@ -43,6 +58,7 @@ from validation.estimators.measurement_model import TargetData
 from validation.estimators.sequential import cusum_statistic, per_target_llr
 
 MODELS = ("extended", "thesis")
+WEATHER_MODES = ("ignore", "drop", "correct")
 
 
 def pass_weights(sigma_nominal, f4_predicted, atm, snr1, sigma_ideal, threshold, est: dict,
@@ -118,6 +134,85 @@ def estimate_q(ybar, var, loss, conf: float = 0.95, with_interval: bool = True):
     ok = np.isfinite(ybar) & np.isfinite(var)
     data = TargetData(np.asarray(ybar)[ok], 1.0 / np.asarray(var)[ok], np.zeros(int(ok.sum())))
     return estimate(data, loss, 1.0, None, conf, "multi-target", with_interval=with_interval)
+
+
+class GroupedLoss:
+    """Per-target loss distributions in one eq. (4.29) likelihood: target k (the last axis of
+    ``y``, in the order of the targets kept) follows ``losses[labels[k]]``.
+
+    For :func:`validation.estimators.bayes.estimate`'s multi-target path: ``log_marginal``
+    dispatches every target to its own distribution; ``ppf``, ``mean`` and ``bandwidth``
+    (used only to bracket the maximum) take the widest of the distributions.
+    """
+
+    def __init__(self, losses, labels):
+        self.losses = list(losses)
+        self.labels = np.asarray(labels, int)
+        self.bandwidth = max(float(getattr(x, "bandwidth", 0.0)) for x in self.losses)
+
+    def log_marginal(self, y, var, Q, kind="pdf"):
+        y, var, Q = np.broadcast_arrays(np.asarray(y, float), np.asarray(var, float),
+                                        np.asarray(Q, float))
+        if y.shape[-1] != self.labels.size:
+            raise ValueError(f"{y.shape[-1]} targets, {self.labels.size} labels")
+        out = np.empty(y.shape)
+        for g, loss in enumerate(self.losses):
+            cols = self.labels == g
+            if cols.any():
+                out[..., cols] = loss.log_marginal(y[..., cols], var[..., cols], Q[..., cols],
+                                                   kind)
+        return out
+
+    def ppf(self, u):
+        vals = [np.asarray(x.ppf(u), float) for x in self.losses]
+        return np.maximum.reduce(vals) if np.all(np.asarray(u) >= 0.5) else \
+            np.minimum.reduce(vals)
+
+    def mean(self) -> float:
+        return min(x.mean() for x in self.losses)
+
+
+def weather_from_dataset(ds) -> dict | None:
+    """Per sample what the radar knows of the weather — ``rain`` (bool), ``wet_expected``
+    (E_h[W] at the nominal aspect), ``radome`` (10^(−L_rad/10) in rain) — or None (dry)."""
+    if "rain" not in ds:
+        return None
+    fi = ds["frame_index"].values
+    return {"rain": ds["rain"].values.astype(bool)[fi],
+            "wet_expected": ds["wet_loss_expected"].values,
+            "radome": ds["radome_transmission"].values}
+
+
+def weather_arrays(arrays: dict, detected, weather: dict | None, mode: str):
+    """(arrays, detected, wet_target) for the weather mode ``mode`` (:data:`WEATHER_MODES`).
+
+    ``ignore`` (or no weather): unchanged, wet_target None. ``drop``: rain frames undetected
+    for the estimator. ``correct``: ``sigma_nominal`` × E_h[W] × 10^(−L_rad/10) in rain frames
+    (gain, weights and the frames used then follow the rainy prediction), and per target the
+    frames of its majority weather by Σ w over used frames; ``wet_target`` (per target, in
+    :func:`target_statistics`' order of ids): the target's weather."""
+    if mode not in WEATHER_MODES:
+        raise ValueError(f"weather mode must be one of {WEATHER_MODES}")
+    det = np.asarray(detected, bool)
+    if weather is None or mode == "ignore":
+        return arrays, det, None
+    rain = np.asarray(weather["rain"], bool)
+    if mode == "drop":
+        return arrays, det & ~rain, None
+    out = dict(arrays)
+    out["sigma_nominal"] = np.asarray(arrays["sigma_nominal"]) * np.where(
+        rain, np.asarray(weather["wet_expected"]) * np.asarray(weather["radome"]), 1.0)
+    w, used = pass_weights(out["sigma_nominal"], out["F4_predicted"], out["atmosphere"],
+                           out["snr_per_m2"], out["sigma_ideal_m2"],
+                           out["detection_threshold"], out["estimation"])
+    refl = np.asarray(arrays["reflector_index"])
+    order, starts, ids = _by_reflector(refl)
+    wu = np.where(used, w, 0.0)[order]
+    wet_w = np.add.reduceat(np.where(rain[order], wu, 0.0), starts)
+    dry_w = np.add.reduceat(np.where(rain[order], 0.0, wu), starts)
+    wet_target = wet_w > dry_w
+    pos = np.searchsorted(ids, refl)
+    return out, det & (rain == wet_target[pos]), wet_target
 
 
 def arrays_from_dataset(ds) -> dict:
@@ -224,8 +319,14 @@ def drive_loss_mean_uncertainty(ds, model: str) -> tuple[float, float]:
     return loss_mean_uncertainty(ds[f"loss_samples_{model}"].values, members, n_units)
 
 
-def estimate_drive(ds, model: str = "extended", conf: float | None = None):
+def estimate_drive(ds, model: str = "extended", conf: float | None = None,
+                   weather: str = "ignore"):
     """Q̂ and its interval from a drive Dataset (:class:`validation.estimators.bayes.Estimate`).
+
+    ``weather`` (:data:`WEATHER_MODES`): ``ignore`` (the default: the estimators as they were,
+    rain read as radar loss), ``drop`` (rain frames left out) or ``correct`` (extended model:
+    rain frames divided by the expected wet loss and L_rad, wet targets on the film-widened
+    p(L)); on a dry drive all three are the same.
 
     The extended model is fitted twice: the second time with the noise variances evaluated at
     the first Q̂ (the weights stay independent of the data within each fit). ``interval`` is
@@ -238,18 +339,53 @@ def estimate_drive(ds, model: str = "extended", conf: float | None = None):
     samples = ds[f"loss_samples_{model}"].values
     loss = loss_for(model, samples)
     det, sig = ds["detected"].values, ds["sigma_measured"].values
+    wx = weather_from_dataset(ds)
+    if weather == "correct" and model != "extended" and wx is not None:
+        raise ValueError("weather='correct' needs the extended model")
+    arrays, det, wet_target = weather_arrays(arrays, det, wx, weather)
+    groups = None
+    if wet_target is not None:
+        loss_wet = loss_for(model, ds["loss_samples_extended_wet"].values)
+        groups = (loss, loss_wet, wet_target)
     _, yb, var = target_statistics(arrays, sig, det, model)
-    e = estimate_q(yb, var, loss, conf)
-    if model == "extended":
+    e = estimate_q_weather(yb, var, loss, conf, groups)
+    if model == "extended" and math.isfinite(e.Q_hat):
         arrays["q_variance"] = max(e.Q_hat, 1e-3)
         _, yb, var = target_statistics(arrays, sig, det, model)
-        e = estimate_q(yb, var, loss, conf)
+        e = estimate_q_weather(yb, var, loss, conf, groups)
     rel, dof = drive_loss_mean_uncertainty(ds, model)
+    if groups is not None and np.any(wet_target & np.isfinite(yb)):
+        rel_w, dof_w = drive_loss_mean_uncertainty(ds, "extended_wet")
+        if not np.any(~wet_target & np.isfinite(yb)) or rel_w > rel:
+            rel, dof = rel_w, dof_w
     both = interval_with_loss_model(e.Q_hat, e.interval, rel, conf, dof)
     return dataclasses.replace(
         e, n=n_used(arrays, det, sig, model), interval=both,
         interval_kind=f"{e.interval_kind} and the loss model's mean (delta method)",
         extra={"interval_noise": e.interval, "loss_mean_rel_se": rel, "loss_mean_dof": dof})
+
+
+def estimate_q_weather(ybar, var, loss, conf: float = 0.95, groups=None,
+                       with_interval: bool = True):
+    """:func:`estimate_q`, or with ``groups = (dry loss, wet loss, wet_target)`` each target
+    on its weather's loss distribution (:class:`GroupedLoss` when both occur)."""
+    ok = np.isfinite(ybar) & np.isfinite(var)
+    if not ok.any():  # e.g. every frame in rain and dropped: nothing to estimate from
+        from validation.estimators.bayes import Estimate
+
+        return Estimate("multi-target", math.nan, (math.nan, math.nan), 0, 0, conf,
+                        "none: no target with a usable frame")
+    if groups is None:
+        return estimate_q(ybar, var, loss, conf, with_interval)
+    dry, wet, wet_target = groups
+    labels = np.asarray(wet_target, bool)[ok]
+    if labels.all():
+        chosen = wet
+    elif not labels.any():
+        chosen = dry
+    else:
+        chosen = GroupedLoss([dry, wet], labels.astype(int))
+    return estimate_q(np.asarray(ybar)[ok], np.asarray(var)[ok], chosen, conf, with_interval)
 
 
 def n_used(arrays: dict, detected, sigma_measured, model: str) -> int:

@@ -205,6 +205,30 @@ def solve_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
     return Pattern(theta_rad, phi_rad, s, float(sol.attrs["solve_seconds"]))
 
 
+def solve_wet_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad, thickness_m: float,
+                      temperature_c: float, rays_per_wavelength: float,
+                      method: str = "beams") -> Pattern:
+    """:func:`solve_pattern` with every plate under a water film of ``thickness_m`` (m) at
+    ``temperature_c`` (°C): :func:`geometry.coating.coat_all` with ``water:THICKNESS``
+    (Liebe, Hufford & Manabe 1991) through :func:`rcs_solver.api.solve_method` (issue 24,
+    the drive-by's rain: :mod:`validation.driveby.weather`). ``thickness_m = 0``: the dry
+    pattern."""
+    if thickness_m <= 0.0:
+        return solve_pattern(m, freq_hz, theta_rad, phi_rad, rays_per_wavelength, method)
+    from geometry.coating import coat_all
+    from geometry.materials import Layer, format_coating
+    from rcs_solver.api import solve_method
+    from rcs_solver.dataset import total_amplitude
+
+    mesh = _mesh(m)
+    layers = (Layer("water", float(thickness_m)),)
+    coat = coat_all(mesh.faces, layers, temperature_c, spec=format_coating(layers))
+    sol = solve_method(mesh, freq_hz, theta_rad, phi_rad, method=method,
+                       rays_per_wavelength=rays_per_wavelength, coating=coat)
+    s = total_amplitude(sol.s_order, sol.orders)[0]              # (theta, phi, rx, tx)
+    return Pattern(theta_rad, phi_rad, s, float(sol.attrs["solve_seconds"]))
+
+
 def solve_directions(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
                      rays_per_wavelength: float, method: str = "rays") -> np.ndarray:
     """Direct solves of S (n, 2, 2) at scattered directions ``(theta_rad[j], phi_rad[j])``.

@@ -29,6 +29,7 @@ import numpy as np
 import xarray as xr
 
 from validation.driveby import measurement, propagation, reflectors, road
+from validation.driveby import weather as wx
 
 TITLE = "cornercal drive-by simulation"
 #: Patterns already solved in this process: (manufactured, freq, grid, rays) -> Pattern.
@@ -66,11 +67,16 @@ class Echoes:
     calibration_manufactured: list = field(default_factory=list)
     calibration_patterns: list = field(default_factory=list)
     road_pool: str = "own"
+    #: the drive's weather (:class:`validation.driveby.weather.Rain`); None: a dry drive
+    rain: object = None
 
     def snr(self, q_frame=None):
-        """True SNR per sample: Q σ_true F⁴ A_atm SNR₁."""
+        """True SNR per sample: Q σ_true F⁴ A_atm SNR₁, in rain × W × 10^(−L_rad/10)."""
         q = self.q_frame if q_frame is None else np.asarray(q_frame, float)
-        return q[self.frame] * self.sigma_true * self.f4 * self.atm * self.snr1
+        out = q[self.frame] * self.sigma_true * self.f4 * self.atm * self.snr1
+        if self.rain is not None:
+            out = out * self.rain.factor
+        return out
 
 
 def health_profile(cfg, car_x_m: np.ndarray) -> np.ndarray:
@@ -100,6 +106,29 @@ def _pattern(m, freq_hz, th, ph, rpw, progress, method: str = "rays"):
                      f"{', '.join(f'{v * 1e3:.2f}' for v in m.legs_m)} mm, dihedral errors "
                      f"{', '.join(f'{math.degrees(v):.3f}' for v in m.dihedral_errors_rad)} deg")
         _PATTERN_CACHE[key] = reflectors.solve_pattern(m, freq_hz, th, ph, rpw, method)
+    return _PATTERN_CACHE[key]
+
+
+def wet_table(m, freq_hz, th, ph, rpw, weather: dict, progress=None,
+              method: str = "rays") -> wx.WetTable:
+    """The :class:`validation.driveby.weather.WetTable` of one manufactured reflector: its
+    pattern at every film of :func:`validation.driveby.weather.table_thicknesses` (node 0 the
+    cached dry pattern), cached like the patterns (key: the pattern's, the films, the
+    temperature)."""
+    nodes = wx.table_thicknesses(weather)
+    key = pattern_key(m, freq_hz, th, ph, rpw, method) + (
+        "water", tuple(float(h) for h in nodes), float(weather["temperature_c"]))
+    if key not in _PATTERN_CACHE:
+        if progress:
+            progress(f"solving a wet reflector pattern: {nodes.size - 1} water films "
+                     f"{nodes[1] * 1e6:.1f} … {nodes[-1] * 1e6:.1f} µm, {th.size} x {ph.size} "
+                     "directions each")
+        dry = _pattern(m, freq_hz, th, ph, rpw, None, method)
+        pats = [dry] + [reflectors.solve_wet_pattern(m, freq_hz, th, ph, float(h),
+                                                     weather["temperature_c"], rpw, method)
+                        for h in nodes[1:]]
+        _PATTERN_CACHE[key] = wx.WetTable(nodes, pats, float(sum(p.solve_seconds
+                                                                  for p in pats[1:])))
     return _PATTERN_CACHE[key]
 
 
@@ -323,12 +352,55 @@ def prepare(cfg, seed: int, progress=None, measure_interpolation: bool = True,
     else:
         f4 = np.ones(frame.size)
     atm = propagation.atmospheric_loss(rng_m, prop["atmospheric_attenuation"])
+    rain = None
+    if wx.is_rainy(cfg["weather"]):
+        rain = _rain(cfg, scene, seed, frame, refl, th, ph, a, th_n, ph_n, a_n, pattern_id,
+                     manufactured, cal_manufactured, road_pool, pop, progress, info)
     return Echoes(cfg, scene, frame, refl, rng_m, th, ph, th_n, ph_n, np.abs(s_true) ** 2,
                   np.abs(s_nom) ** 2, f4, f4.copy(), atm, measurement.snr_per_m2(radar, rng_m),
                   health_profile(cfg, scene.car_x_m), sigma_ideal, pattern_id, poses,
                   manufactured, measurement.detection_threshold(
                       cfg["radar"]["false_alarm_probability"]), info, pool, cal_manufactured,
-                  cal_pool, road_pool)
+                  cal_pool, road_pool, rain)
+
+
+def weather_seed(seed: int) -> np.random.SeedSequence:
+    """The film draws' stream: ``SeedSequence([seed, 2])``, apart from every dry stream (the
+    populations' ``SeedSequence(seed)`` children, the noise's and calibration's
+    ``[seed, 1]``), so a rainy drive has the dry drive's reflectors, poses and noise draws."""
+    return np.random.SeedSequence([seed, 2])
+
+
+def _rain(cfg, scene, seed, frame, refl, th, ph, a, th_n, ph_n, a_n, pattern_id, manufactured,
+          cal_manufactured, road_pool, pop, progress, info) -> wx.Rain:
+    """The drive's weather: rain frames, each reflector's film per rain period (seeded), the
+    wet-pattern tables (road pool, nominal, calibration population), W and L_rad per sample."""
+    w = cfg["weather"]
+    periods = w["rain"]
+    wx.check_periods(periods, scene.time_s, f"{cfg.origin} [weather].rain")
+    fp = wx.frame_periods(scene.time_s, periods)
+    films = wx.draw_films(np.random.default_rng(weather_seed(seed)), scene.n_reflectors,
+                          len(periods), w)
+    f, th_g, ph_g = scene.freq_hz, pop.theta_grid, pop.phi_grid
+    rpw, method = pop.rays_per_wavelength, pop.method
+    t0 = time.perf_counter()
+    tables = [wet_table(m, f, th_g, ph_g, rpw, w, progress, method) for m in manufactured]
+    nominal = wet_table(pop.perfect, f, th_g, ph_g, rpw, w, progress, method)
+    cal = tables if road_pool == "calibration" else [
+        wet_table(m, f, th_g, ph_g, rpw, w, progress, method) for m in cal_manufactured]
+    info["wet_pattern_solve_seconds"] = time.perf_counter() - t0
+    p = fp[frame]
+    wet_s = p >= 0
+    film = np.where(wet_s, films[refl, np.maximum(p, 0)], 0.0)
+    wet = np.ones(frame.size)
+    for k, tab in enumerate(tables):
+        sel = wet_s & (pattern_id[refl] == k)
+        wet[sel] = tab.factor(film[sel], th[sel], ph[sel], a[sel])
+    expected = np.ones(frame.size)
+    expected[wet_s] = nominal.expected_factor(th_n[wet_s], ph_n[wet_s], a_n[wet_s], w)
+    radome = np.where(wet_s, 10.0 ** (-w["radome_loss_db"] / 10.0), 1.0)
+    return wx.Rain(periods, fp, films, wet_s, film, wet, radome, expected, seed, w, tables,
+                   nominal, cal)
 
 
 def observe(echoes: Echoes, rng: np.random.Generator, n_cars: int | None = None, q_frame=None):
@@ -380,6 +452,54 @@ def calibration_samples(echoes: Echoes, rng: np.random.Generator, n: int) -> dic
     ok = np.isfinite(ext)
     return {"extended": ext[ok], "thesis": thesis,
             "extended_member": ids[ok], "thesis_member": ids}
+
+
+def wet_calibration_samples(echoes: Echoes, rng: np.random.Generator, n: int) -> dict:
+    """The extended model's loss draws **in rain**: p(L) widened by the film distribution.
+
+    As :func:`calibration_samples` (a uniform member of the calibration population, a fresh
+    installation pose, one pass of the middle reflector's trajectory), and a fresh film h from
+    ``[weather]``'s lognormal, the whole pass in rain: the draw is the weighted pass mean of
+    σ_wet/(σ_nominal E_h[W_nominal]) with the weights of the weather-aware extended likelihood
+    (σ_nominal × E_h[W_nominal] × 10^(−L_rad/10) in place of σ_nominal). The estimator that
+    knows the weather divides each rain frame by the same expected factor
+    (:func:`validation.driveby.health.weather_arrays`), so its Q̂ is unbiased when the road's
+    films come from this distribution. ``extended_member``: each draw's calibration unit.
+    """
+    from validation.driveby import health
+
+    rain = echoes.rain
+    w_cfg = rain.weather
+    sc = echoes.scene
+    mid = sc.n_reflectors // 2
+    sel = echoes.refl == mid
+    los, _, _ = road.line_of_sight(sc, echoes.frame[sel], echoes.refl[sel])
+    pol = echoes.cfg["radar"]["polarization"]
+    rot_n = np.broadcast_to(sc.rotation_nominal, (los.shape[0], 3, 3))
+    th_n, ph_n, av_n, ah_n = road.own_frame_angles(los, rot_n)
+    expected = rain.nominal_table.expected_factor(th_n, ph_n, av_n if pol == "V" else ah_n,
+                                                  w_cfg)
+    radome = 10.0 ** (-w_cfg["radome_loss_db"] / 10.0)
+    sig_n = echoes.sigma_nominal[sel] * expected
+    tabs = rain.calibration_tables
+    ids = rng.integers(0, len(tabs), n)
+    poses = reflectors.draw_poses(rng, n, echoes.cfg["reflectors"])
+    films = wx.draw_films(rng, n, 1, w_cfg)[:, 0]
+    w, used = health.pass_weights(sig_n * radome, echoes.f4_predicted[sel], echoes.atm[sel],
+                                  echoes.snr1[sel], echoes.sigma_ideal_m2, echoes.threshold,
+                                  echoes.cfg["estimation"])
+    ext = np.empty(n)
+    for i in range(n):
+        rot = sc.rotation_nominal @ road.pose_rotation(poses[i])
+        th, ph, av, ah = road.own_frame_angles(los, np.broadcast_to(rot, (los.shape[0], 3, 3)))
+        a = av if pol == "V" else ah
+        tab = tabs[ids[i]]
+        s = np.abs(_co_polar(tab.patterns[0], th, ph, a)) ** 2 \
+            * tab.factor(np.full(th.size, films[i]), th, ph, a)
+        r = s / sig_n
+        ext[i] = np.sum(w[used] * r[used]) / np.sum(w[used]) if used.any() else np.nan
+    ok = np.isfinite(ext)
+    return {"extended": ext[ok], "extended_member": ids[ok]}
 
 
 def drive_dataset(echoes: Echoes, detected, sigma_measured, seed: int,
@@ -447,10 +567,14 @@ def drive_dataset(echoes: Echoes, detected, sigma_measured, seed: int,
                 ds[f"loss_samples_{model}_member"] = (
                     dim, np.asarray(calibration[f"{model}_member"], np.int32),
                     {**u, "long_name": "calibration_pattern (unit) of each loss draw"})
+    if echoes.rain is not None:
+        _add_rain(ds, echoes, calibration)
     from rcs_solver.api import git_commit, package_version
 
     values = {t: {k: (str(v) if isinstance(v, complex) else v) for k, v in kv.items()}
-              for t, kv in cfg.values.items()}
+              for t, kv in cfg.values.items() if t != "weather"}
+    if echoes.rain is not None:  # a dry drive's provenance stays as it was before weather
+        values["weather"] = {**cfg["weather"], "rain": wx.format_periods(cfg["weather"]["rain"])}
     ds.attrs.update({
         "title": TITLE,
         "config": cfg.origin,
@@ -490,6 +614,58 @@ def drive_dataset(echoes: Echoes, detected, sigma_measured, seed: int,
     return ds
 
 
+def _add_rain(ds: xr.Dataset, echoes: Echoes, calibration: dict | None) -> None:
+    """The weather's variables and attributes (a rainy drive only; see :func:`drive_dataset`)."""
+    rain = echoes.rain
+    u = {"units": "1"}
+    w = rain.weather
+    ds["rain"] = ("frame", rain.frame_period >= 0, {"long_name": "frame in rain"})
+    ds["rain_period"] = ("frame", rain.frame_period.astype(np.int32),
+                         {**u, "long_name": "rain period of the frame (-1: dry)"})
+    ds["rain_period_bounds"] = (("period", "bound"), np.array(rain.periods, float),
+                                {"units": "s", "long_name": "rain periods: start, end (time "
+                                                            "since the start of the drive)"})
+    ds["film_draws"] = (("reflector", "period"), rain.films_m,
+                        {"units": "m", "long_name": "water film of each reflector in each "
+                                                    "rain period (lognormal, seeded)"})
+    ds["film_thickness"] = ("sample", rain.film_m,
+                            {"units": "m", "long_name": "water film on the reflector (0: dry)"})
+    ds["wet_loss"] = ("sample", rain.wet,
+                      {**u, "long_name": "true wet factor W = sigma_wet / sigma_true of the "
+                                         "reflector's film at this aspect (1: dry)"})
+    ds["radome_transmission"] = ("sample", rain.radome,
+                                 {**u, "long_name": "two-way wet-radome factor "
+                                                    "10^(-L_rad/10) (1: dry)"})
+    ds["wet_loss_expected"] = ("sample", rain.wet_expected,
+                               {**u, "long_name": "E_h[W] of the nominal reflector at its "
+                                                  "aspect (what the radar can predict in rain)"})
+    if calibration is not None and "extended_wet" in calibration:
+        ds["loss_samples_extended_wet"] = ("calibration_extended_wet",
+                                           calibration["extended_wet"],
+                                           {**u, "long_name": "loss factor draws in rain, "
+                                                              "extended model (film included)"})
+        ds["loss_samples_extended_wet_member"] = (
+            "calibration_extended_wet", np.asarray(calibration["extended_wet_member"], np.int32),
+            {**u, "long_name": "calibration_pattern (unit) of each wet loss draw"})
+    wet = rain.sample_rain
+    loss_db = -10.0 * np.log10(rain.wet[wet]) if wet.any() else np.zeros(0)
+    ds.attrs.update({
+        "rain": wx.format_periods(rain.periods),
+        "rain_frames": int(np.sum(rain.frame_period >= 0)),
+        "weather_seed": f"SeedSequence([{rain.seed}, 2])",
+        "film_median_m": float(w["film_median"]),
+        "film_sigma_ln": float(w["film_sigma_ln"]),
+        "film_table_top_m": wx.film_table_top_m(w),
+        "film_table_nodes": int(wx.table_thicknesses(w).size),
+        "film_temperature_c": float(w["temperature_c"]),
+        "radome_loss_db": float(w["radome_loss_db"]),
+        "radome_loss_source": wx.RADOME_SOURCE,
+        "wet_loss_db_mean": float(loss_db.mean()) if loss_db.size else float("nan"),
+        "wet_loss_db_min": float(loss_db.min()) if loss_db.size else float("nan"),
+        "wet_loss_db_max": float(loss_db.max()) if loss_db.size else float("nan"),
+    })
+
+
 def to_frame_by_reflector(ds: xr.Dataset) -> xr.Dataset:
     """The per-sample variables as a dense frame × reflector Dataset (NaN / False: not in view)."""
     per = [v for v in ds.data_vars if ds[v].dims == ("sample",)
@@ -513,6 +689,12 @@ def simulate_drive(cfg, seed: int, progress=None, measure_interpolation: bool = 
     if progress:
         progress("calibrating the loss distributions (Monte Carlo of the reflector population)")
     cal = calibration_samples(echoes, rng_cal, int(cfg["estimation"]["calibration_samples"]))
+    if echoes.rain is not None:
+        if progress:
+            progress("calibrating the loss distribution in rain (films of [weather])")
+        wet = wet_calibration_samples(echoes, np.random.default_rng(
+            np.random.SeedSequence([seed, 3])), int(cfg["estimation"]["calibration_samples"]))
+        cal.update(extended_wet=wet["extended"], extended_wet_member=wet["extended_member"])
     ds = drive_dataset(echoes, det, sig, seed, cal)
     ds.attrs["simulation_seconds"] = time.perf_counter() - t0
     return ds

@@ -32,6 +32,19 @@ the Cramér–Rao bound; the thesis model's bias as findings (its model implies 
 false-alarm probability within a horizon against the value it was calibrated to, and its mean
 detection delay against the model's; the pattern interpolation error against direct solves
 (≤ 0.02 dB, the solver's own convergence criterion); the detection distance against spacing.
+
+Rain (issue 24, item 7; :mod:`validation.driveby.weather`), both profiles: the wet-pattern
+table (films every 25 µm, cubic in dB over h) against direct coated solves (2 × 0.02 dB: the
+difference of two interpolated patterns); one half-rainy drive: the standardized residuals of
+σ_measured in rain about Q σ_true W F⁴ A 10^(−L_rad/10) (mean 0 within 4/√n), its dry frames
+bit for bit the dry drive's. Monte Carlo drives in rain with known Q (correctly specified, as
+above; films i.i.d. from the scenario's lognormal): with the weather ignored on a fully rainy
+drive with a uniform film, Q̂ against Q 10^(−L_rad/10) c̄ (scale equivariance of eq. 4.29; 4 SE
+plus the targets' spread of c) — and, with the film's spread, beside the thesis's Q of eq. 4.6
+with L_rad inside A(t) (a finding); with the weather known (rain frames dropped; or divided by
+the expected wet loss and L_rad with the film-widened p(L)) the bias of Q̂ (0 within 4 SE) on
+fully and half rainy drives, and the coverage of its 95 % interval (4 binomial SE). Full: three
+cases × 60 drives; quick: the uniform-film case, 10 drives.
 """
 
 from __future__ import annotations
@@ -629,4 +642,263 @@ def run(profile: str) -> SuiteResult:
         mc, _ = monte_carlo_checks(rng)
         checks += mc + interpolation_check()
         figures.update(detection_distance_figure())
+    # rain (issue 24, item 7): the wet table and the wet echo in both profiles (~8 s); the
+    # Monte Carlo of Q̂ with the weather ignored / dropped / corrected: 3 cases × 60 drives in
+    # full, the uniform-film case with 10 drives in quick
+    checks += wet_table_check() + rain_measurement_checks()
+    rain_mc, rain_fig = (rain_monte_carlo_checks(60) if profile == "full" else
+                         rain_monte_carlo_checks(10, RAIN_CASES[:1], 500))
+    checks += rain_mc
+    figures.update(rain_fig)
     return SuiteResult(checks, figures)
+
+
+# --- rain (issue 24, item 7): the wet reflector, the wet radome, Q̂ with and without weather ---
+
+#: True radar health of the rain Monte Carlo drives.
+RAIN_Q_TRUE = 0.9
+
+
+def _rain_cfg(rain, sigma_ln: float, km: float = 2.0):
+    """A short quick-grid road (2° patterns: the estimator, not the solver, is under test)
+    in the rain ``rain`` with films of spread ``sigma_ln``, Q = :data:`RAIN_Q_TRUE`."""
+    return _small_cfg(km, quick=True, over={("weather", "rain"): rain,
+                                            ("weather", "film_sigma_ln"): sigma_ln,
+                                            ("radar", "q"): RAIN_Q_TRUE})
+
+
+def _rain_arrays(ech, cfg) -> tuple[dict, dict]:
+    """(arrays of health.target_statistics with q_variance = Q_true, what the radar knows of
+    the weather per sample)."""
+    arrays = {"reflector_index": ech.refl, "sigma_nominal": ech.sigma_nominal,
+              "F4_predicted": ech.f4_predicted, "atmosphere": ech.atm,
+              "snr_per_m2": ech.snr1, "sigma_ideal_m2": ech.sigma_ideal_m2,
+              "detection_threshold": ech.threshold, "estimation": cfg["estimation"],
+              "q_variance": RAIN_Q_TRUE}
+    r = ech.rain
+    return arrays, {"rain": r.sample_rain, "wet_expected": r.wet_expected, "radome": r.radome}
+
+
+def wet_table_check() -> list:
+    """The wet-pattern table (λ/4l grid, 25 µm film steps, cubic in dB over h) against direct
+    coated solves at random off-node films, directions and polarizations."""
+    from geometry import build_mesh
+    from geometry.coating import coat_all
+    from geometry.materials import Layer
+    from geometry.targets import Trihedral
+    from rcs_solver.api import solve_method
+    from rcs_solver.dataset import total_amplitude
+    from validation.driveby import reflectors
+    from validation.driveby import weather as wx
+
+    f = 76.5e9
+    w = {"film_median": 60e-6, "film_sigma_ln": 0.5, "temperature_c": 20.0}
+    m = reflectors.Manufactured((0.1002, 0.0999, 0.1001), (1e-4, -3e-4, 2e-4))
+    step = math.degrees(c / f / (4 * 0.1))
+    th = np.radians(np.arange(46.0, 64.0 + 1e-9, step))
+    ph = np.radians(np.arange(30.0, 60.0 + 1e-9, step))
+    nodes = wx.table_thicknesses(w)
+    tab = wx.WetTable(nodes, [reflectors.solve_wet_pattern(m, f, th, ph, h, 20.0, 10.0, "beams")
+                              for h in nodes])
+    rng = np.random.default_rng(SEED + 24)
+    n = 12
+    tt, pp = rng.uniform(th[1], th[-2], n), rng.uniform(ph[1], ph[-2], n)
+    hh = rng.uniform(5e-6, nodes[-1], n)
+    roll = rng.uniform(0.0, 2 * np.pi, n)
+    a = np.stack([np.cos(roll), np.sin(roll)], axis=1)
+    got = tab.loss_db(hh, tt, pp, a)
+    mesh = build_mesh(Trihedral(legs_m=m.legs_m, dihedral_errors_rad=m.dihedral_errors_rad))
+
+    def co(coating, i):
+        sol = solve_method(mesh, f, [tt[i]], [pp[i]], method="beams", coating=coating)
+        s = total_amplitude(sol.s_order, sol.orders)[0, 0, 0]
+        return abs(a[i] @ s @ a[i]) ** 2
+
+    ref = np.array([10 * np.log10(co(None, i) / co(coat_all(mesh.faces, (Layer("water", hh[i]),),
+                                                             20.0), i)) for i in range(n)])
+    return [check_close(
+        f"wet-pattern table (λ/4l grid, {nodes.size} films 0–{nodes[-1] * 1e6:.0f} µm, cubic in "
+        f"dB over h) vs direct coated solves at {n} random films, directions and "
+        f"polarizations: max |Δ loss| (loss {ref.min():.2f}–{ref.max():.2f} dB)",
+        float(np.max(np.abs(got - ref))), 0.0, 2 * 0.02, unit="dB",
+        source="rcs_solver.solve_method with geometry.coating.coat_all(water:h) at the same "
+               "direction and film (no table)",
+        note="the loss is the dB difference of two interpolated patterns (dry and wet), each "
+             "held to the dry pattern's interpolation criterion (0.02 dB, the solver's own "
+             "10 → 20 rays/λ convergence; the driveby interpolation check): at most 2 × 0.02 "
+             "dB; the spline over h alone adds ≤ 0.002 dB at 25 µm steps (measured at three "
+             "directions, 0–500 µm)")]
+
+
+def rain_measurement_checks() -> list:
+    """One short half-rainy drive: the echo in rain is the wet pattern's and L_rad's."""
+    from validation.driveby import simulate
+
+    half = ((15.0, 35.0),)
+    cfg = _rain_cfg(half, 0.5, km=1.5)
+    ech = simulate.prepare(cfg, SEED, measure_interpolation=False)
+    dry = simulate.prepare(cfg.with_overrides({("weather", "rain"): ()}), SEED,
+                           measure_interpolation=False)
+    r = ech.rain
+    wet = r.sample_rain
+    rng = np.random.default_rng(SEED + 7)
+    det, sig = simulate.observe(ech, rng)
+    snr = ech.snr()
+    hi = det & wet & (snr > 100.0)
+    mean = ech.q_frame[ech.frame] * ech.sigma_true * r.wet * r.radome * ech.f4 * ech.atm
+    sd = np.sqrt(2 * snr + 1) / ech.snr1
+    z = (sig[hi] - mean[hi]) / sd[hi]
+    same_dry = bool(np.array_equal(snr[~wet], dry.snr()[~wet]))
+    ratio = float(np.max(np.abs(snr[wet] / dry.snr()[wet]
+                                / (r.wet[wet] * 10 ** (-cfg["weather"]["radome_loss_db"] / 10))
+                                - 1.0)))
+    return [
+        check_close("rain: standardized σ_measured residuals in rain frames (SNR > 20 dB) about "
+                    "Q σ_true W F⁴ A 10^(−L_rad/10) have mean 0", float(z.mean()), 0.0,
+                    N_SE / math.sqrt(z.size), unit="1",
+                    source="σ_measured = (|z|² − 1)/SNR₁ with the wet echo: mean Q σ W F⁴ A/L_rad",
+                    note=f"4/√n, n = {z.size} rain frames (detection certain above 20 dB)"),
+        check_true("rain: the dry frames of a half-rainy drive have the dry drive's SNR bit for "
+                   "bit, the rain frames the dry SNR × W × 10^(−L_rad/10)",
+                   same_dry and ratio < 1e-12,
+                   source="the weather's draws come from their own stream "
+                          "(SeedSequence([seed, 2])); the scenario's L_rad",
+                   note=f"max relative deviation of the rain frames {ratio:.2g} (float64 "
+                        f"rounding: < 1e-12); {int(wet.sum())} of {wet.size} sightings in rain"),
+    ]
+
+
+#: The rain Monte Carlo's cases: (label, rain periods, film_sigma_ln).
+RAIN_CASES = (("uniform film, all rain", ((0.0, math.inf),), 0.0),
+              ("film spread 0.5, all rain", ((0.0, math.inf),), 0.5),
+              ("film spread 0.5, rain 20–40 s", ((20.0, 40.0),), 0.5))
+
+
+def rain_monte_carlo_checks(n_drives: int = 60, cases=RAIN_CASES, n_calibration: int = 2000
+                            ) -> tuple[list, dict]:
+    """Drives with known Q in rain: Q̂ with the weather ignored, dropped and corrected.
+
+    Correctly specified (the road's reflectors are i.i.d. members and poses of the calibration
+    population, the films i.i.d. draws of the scenario's lognormal), new installation errors,
+    films and noise per drive; the estimators' weights at Q_true (data-independent)."""
+    from validation.driveby import health, simulate
+
+    out = []
+    lrad_db = float(_rain_cfg((), 0.0)["weather"]["radome_loss_db"])
+    lrad = 10 ** (-lrad_db / 10)
+    results: dict = {}
+    covered = []
+    for label, rain, sig_ln in cases:
+        cfg = _rain_cfg(rain, sig_ln)
+        rec = {"ignore": [], "drop": [], "correct": [], "pred": [], "spread": [], "mean_w": []}
+        for i in range(n_drives):
+            ech = simulate.prepare(cfg, SEED + 1 + i, measure_interpolation=False,
+                                   manufacturing_seed=SEED, calibration_seed=SEED,
+                                   road_pool="calibration")
+            r_n, r_c, r_w = (np.random.default_rng(s)
+                             for s in np.random.SeedSequence([SEED, i, 24]).spawn(3))
+            det, sig = simulate.observe(ech, r_n)
+            if i == 0:
+                loss = health.loss_for("extended", simulate.calibration_samples(
+                    ech, r_c, n_calibration)["extended"])
+                loss_w = health.loss_for("extended", simulate.wet_calibration_samples(
+                    ech, r_w, n_calibration)["extended"])
+            arrays, wxd = _rain_arrays(ech, cfg)
+            for mode in ("ignore", "drop", "correct"):
+                arr, d, wet_t = health.weather_arrays(arrays, det, wxd, mode)
+                _, yb, var = health.target_statistics(arr, sig, d, "extended")
+                groups = None if wet_t is None else (loss, loss_w, wet_t)
+                e = health.estimate_q_weather(yb, var, loss, 0.95, groups,
+                                              with_interval=(mode == "correct"))
+                rec[mode].append(e.Q_hat)
+                if mode == "correct":
+                    covered.append(e.interval[0] <= RAIN_Q_TRUE <= e.interval[1])
+            # the prediction of the rain-ignored Q̂: each target's noise-free statistic in rain
+            # over its dry one, c_t = Σ w r W / Σ w r (used frames, the ignore estimator's w)
+            w, used = health.pass_weights(ech.sigma_nominal, ech.f4_predicted, ech.atm,
+                                          ech.snr1, ech.sigma_ideal_m2, ech.threshold,
+                                          cfg["estimation"], RAIN_Q_TRUE)
+            rr = ech.sigma_true / ech.sigma_nominal
+            wu = np.where(used, w, 0.0)
+            num = np.bincount(ech.refl, wu * rr * ech.rain.wet)
+            den = np.bincount(ech.refl, wu * rr)
+            ok = den > 0
+            ct = num[ok] / den[ok]
+            rec["pred"].append(RAIN_Q_TRUE * lrad * float(ct.mean()))
+            rec["spread"].append(RAIN_Q_TRUE * lrad * float(ct.max() - ct.min()) / 2)
+            rec["mean_w"].append(float(ct.mean()))
+        results[label] = {k: np.array(v) for k, v in rec.items()}
+    labels = [lab for lab, _, _ in cases]
+    # (1) rain ignored, uniform film, every frame in rain: Q̂ = Q 10^(−L_rad/10) c̄
+    res = results[RAIN_CASES[0][0]]
+    d = res["ignore"] - res["pred"]
+    se = d.std(ddof=1) / math.sqrt(d.size)
+    slack = float(res["spread"].mean())
+    out.append(check_close(
+        f"rain ignored (uniform 60 µm film, L_rad {lrad_db:g} dB, all rain, {n_drives} drives, "
+        f"Q = {RAIN_Q_TRUE}): Q̂ − Q 10^(−L_rad/10) c̄, c̄ the mean wet factor of the targets' "
+        f"passes ({10 * np.log10(res['mean_w'].mean()):+.3f} dB)", float(d.mean()), 0.0,
+        N_SE * se + slack, unit="1",
+        source="scale equivariance of eq. (4.29) (Q and L enter only as Q L_i): a loss factor c "
+               "common to every target moves Q̂ to c Q̂; c from the simulation's true W",
+        note=f"4 SE of the mean difference over drives (SE = {se:.3g}) plus half the spread of "
+             f"the targets' c_t (mean {slack:.2g}: the factor is common only to that precision); "
+             f"mean Q̂ {res['ignore'].mean():.4f}, predicted {res['pred'].mean():.4f}: the "
+             "estimator that ignores the weather reads the rain as a radar at "
+             f"{res['ignore'].mean() / RAIN_Q_TRUE:.3f} of its health"))
+    spread_case = RAIN_CASES[1][0]
+    if spread_case in results:
+        r1 = results[spread_case]
+        out.append(finding(
+            "rain ignored, film spread 0.5 (median 60 µm), all rain: Q̂ beside the thesis's "
+            "Q of eq. 4.6 with L_sys = L_rad inside A(t) (Q 10^(−L_rad/10))",
+            float(r1["ignore"].mean()), RAIN_Q_TRUE * lrad,
+            source="seed eqs. 2.12, 4.3, 4.6: the wet radome is part of A(t), hence of Q",
+            note="cornercal's Q is the radar's health without the weather; the rain-ignored Q̂ "
+                 "also carries the reflectors' wet loss: predicted to first order "
+                 f"{r1['pred'].mean():.4f} (Q 10^(−L_rad/10) c̄, c̄ = "
+                 f"{10 * np.log10(r1['mean_w'].mean()):+.3f} dB; the films' spread makes the "
+                 "targets' c_t differ, so the first order is not exact)"))
+    # (2) weather known: unbiased, fully rainy (correct) and half rainy (drop, correct)
+    for label, mode in ((labels[i], m) for i, lab in enumerate(labels)
+                        for m in (("drop", "correct") if cases[i][1][0][1] < math.inf
+                                  else ("correct",))):
+        q = results[label][mode]
+        se = q.std(ddof=1) / math.sqrt(q.size)
+        what = "rain frames dropped" if mode == "drop" else \
+            "rain frames divided by E_h[W] and L_rad, film-widened p(L)"
+        out.append(check_close(
+            f"weather known ({what}), {label}, {n_drives} drives: bias of Q̂",
+            float(q.mean() - RAIN_Q_TRUE), 0.0, N_SE * se, unit="1",
+            source="known Q of the simulation; road's films from the scenario's lognormal, "
+                   "the estimator's p(L) from the same distribution (correctly specified)",
+            note=f"4 SE of the mean over drives, SE = {se:.3g}; rain ignored on the same "
+                 f"drives: {results[label]['ignore'].mean() - RAIN_Q_TRUE:+.4f}"))
+    cov = np.array(covered, float)
+    se_c = math.sqrt(0.95 * 0.05 / max(cov.size, 1))
+    if cov.size >= 30:  # fewer intervals make a coverage check without power (quick profile)
+        out.append(check_close(
+            f"weather known (corrected): coverage of Q̂'s 95 % interval over {cov.size} drives "
+            f"({len(cases)} rain cases)", float(cov.mean()), 0.95, N_SE * se_c, unit="1",
+            source="nominal level of eq. 4.29's likelihood-ratio interval (the loss model is the "
+                   "road's: no loss-model term)",
+            note=f"4 binomial SE, SE = √(0.95·0.05/n) = {se_c:.3f}, fixed before the run"))
+    modes = ("ignore", "drop", "correct")
+    fig = xr.Dataset(
+        {"Q_hat_mean": (("case", "estimator"),
+                        np.array([[results[lab][m].mean() for m in modes] for lab in labels]),
+                        {"units": "1", "label": "mean Q̂ over drives"})},
+        coords={"case": ("case", labels, {"long_name": "rain case"}),
+                "estimator": ("estimator", ["rain ignored", "rain frames dropped",
+                                            "weather corrected"], {"long_name": "estimator"})})
+    fig.attrs.update(figure_kind="bar",
+                     figure_title=f"Q̂ in light rain (L_rad {lrad_db:g} dB, films ~60 µm), true "
+                                  f"Q = {RAIN_Q_TRUE:g}, {n_drives} drives per case",
+                     caption="mean Q̂ of the extended likelihood over simulated drives in rain "
+                             f"(true Q = {RAIN_Q_TRUE:g}), three ways: the weather ignored (rain "
+                             "read as a failing radar: Q̂ falls by L_rad and the reflectors' "
+                             "wet loss), rain frames dropped (no bar when every frame is wet) "
+                             "and rain frames corrected by the expected wet loss and L_rad "
+                             "with the film-widened p(L). Read that both weather-aware "
+                             "estimators sit at the true Q.")
+    return out, {"driveby_rain_q_hat": fig}
