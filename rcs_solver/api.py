@@ -237,6 +237,11 @@ class Solution:
     tubes launched; ``attrs``: provenance attributes. :meth:`dataset` gives the xarray Dataset
     of :func:`solve`, :meth:`records` the JSON records of ``cornercal rcs --json`` (the same
     numbers: both go through :func:`rcs_solver.dataset.total_amplitude`).
+
+    ``s_edge`` (issue 22): None (no edge model: everything as before), or the fringe field of
+    the free edges (``edges="mec"``) in the layout of ``s_order``, bucketed by the bounce order
+    of the field that lights the edge. It is a bucket of its own: ``s_order`` stays the PO,
+    and ``S`` = PO + edge over the selected orders.
     """
 
     freq_hz: np.ndarray
@@ -246,6 +251,13 @@ class Solution:
     orders: tuple[int, ...]
     n_rays: np.ndarray
     attrs: dict
+    s_edge: np.ndarray | None = None
+
+    def total(self) -> np.ndarray:
+        """S (freq, theta, phi, rx, tx): the selected orders' PO plus, with an edge model, their
+        edge bucket."""
+        s = total_amplitude(self.s_order, self.orders)
+        return s if self.s_edge is None else s + total_amplitude(self.s_edge, self.orders)
 
     def dataset(self) -> xr.Dataset:
         """The Dataset, its provenance completed (package version and git commit are looked
@@ -254,14 +266,35 @@ class Solution:
         attrs = {key: (package_version() if key == "package_version" else git_commit()
                        if key == "git_commit" else value) for key, value in self.attrs.items()}
         return make_dataset(self.freq_hz, self.theta_rad, self.phi_rad, self.s_order,
-                            self.orders, self.n_rays, attrs)
+                            self.orders, self.n_rays, attrs, s_edge=self.s_edge)
 
     def records(self) -> list[dict]:
-        """The JSON records, each saying which engine ran (``"method"``: rays or beams)."""
-        sigma = np.abs(total_amplitude(self.s_order, self.orders)) ** 2
+        """The JSON records, each saying which engine ran (``"method"``: rays or beams).
+
+        With an edge model (``s_edge``), ``<ch>_dbsm``/``<ch>_m2`` are PO + edge, and each record
+        adds ``"edges"``, the edge bucket alone (``edge_<ch>_dbsm``, ``edge_<ch>_m2``) and the PO
+        alone (``po_<ch>_dbsm``, ``po_<ch>_m2``); without one the records are as before."""
         method = self.attrs.get("method")
-        return [{**rec, "method": method}
-                for rec in records_from_arrays(self.freq_hz, self.theta_rad, self.phi_rad, sigma)]
+        po = total_amplitude(self.s_order, self.orders)
+        if self.s_edge is None:
+            sigma = np.abs(po) ** 2
+            return [{**rec, "method": method} for rec in
+                    records_from_arrays(self.freq_hz, self.theta_rad, self.phi_rad, sigma)]
+        edge = total_amplitude(self.s_edge, self.orders)
+        args = (self.freq_hz, self.theta_rad, self.phi_rad)
+        out = []
+        for rec, rec_po, rec_edge in zip(records_from_arrays(*args, np.abs(po + edge) ** 2),
+                                         records_from_arrays(*args, np.abs(po) ** 2),
+                                         records_from_arrays(*args, np.abs(edge) ** 2),
+                                         strict=True):
+            extra = {"edges": self.attrs.get("edges", "mec")}
+            for key in ("dbsm", "m2"):
+                for ch in ("VV", "HH", "VH", "HV"):
+                    extra[f"edge_{ch}_{key}"] = rec_edge[f"{ch}_{key}"]
+                for ch in ("VV", "HH", "VH", "HV"):
+                    extra[f"po_{ch}_{key}"] = rec_po[f"{ch}_{key}"]
+            out.append({**rec, "method": method, **extra})
+        return out
 
 
 def solve(mesh: trimesh.Trimesh | TargetScene, freq_hz, theta_rad, phi_rad, *,
@@ -545,24 +578,43 @@ def solve_method(mesh, freq_hz, theta_rad, phi_rad, *, method: str = DEFAULT_MET
                  max_bounces: int = DEFAULT_MAX_BOUNCES, orders: Sequence[int] | None = None,
                  variant: str | None = None, max_rays_per_batch: int | None = None,
                  target_attrs: dict | None = None, stats: dict | None = None,
-                 threads: int | None = None, coating=None) -> Solution:
+                 threads: int | None = None, coating=None, edges: str = "none") -> Solution:
     """The :class:`Solution` of the engine ``method`` picks (:func:`resolve_method`):
     :func:`rcs_solver.beams.solve_beams` (exact, flat plates; ``rays_per_wavelength``,
     ``variant`` and ``max_rays_per_batch`` do not apply and are ignored) or
     :func:`solve_arrays` (``threads`` is then ignored: Dr.Jit has its own). Either way
     ``attrs["method"]`` names the engine that ran. ``coating``: layer stacks on the plates
-    (:class:`geometry.coating.Coating`, issue 24), for either engine."""
+    (:class:`geometry.coating.Coating`, issue 24), for either engine. ``edges``: "none" or
+    "mec" (equivalent edge currents of the free plate edges, issue 22; beams only — the rays
+    refuse it, :func:`check_edges_engine`)."""
+    edges = validate_edges(edges)
     engine, parts = resolve_method(mesh, method, free_form, coating)
+    check_edges_engine(edges, engine)
     if engine == "beams":
         from rcs_solver.beams import solve_beams
 
         return solve_beams(mesh, freq_hz, theta_rad, phi_rad, max_bounces=max_bounces,
                            orders=orders, target_attrs=target_attrs, stats=stats, parts=parts,
-                           threads=threads, coating=coating)
+                           threads=threads, coating=coating, edges=edges)
     return solve_arrays(mesh, freq_hz, theta_rad, phi_rad,
                         rays_per_wavelength=rays_per_wavelength, max_bounces=max_bounces,
                         orders=orders, variant=variant, max_rays_per_batch=max_rays_per_batch,
                         target_attrs=target_attrs, stats=stats, coating=coating)
+
+
+def validate_edges(edges) -> str:
+    """``none`` or ``mec`` (the ``--edges`` option; :mod:`rcs_solver.edges`)."""
+    from rcs_solver.edges import validate_edges as check
+
+    return check(edges)
+
+
+def check_edges_engine(edges: str, engine: str) -> None:
+    """Refuse ``--edges mec`` where the engine that runs is the rays (no edge currents there
+    yet): :class:`InputError` naming ``--edges``."""
+    if edges == "mec" and engine != "beams":
+        raise InputError("--edges", "mec needs the beam engine (flat-plate targets, --method "
+                         "beams or auto); the ray engine has no edge currents yet", edges)
 
 
 def solve_deg(mesh, freq_hz, theta_deg, phi_deg, **kwargs) -> xr.Dataset:

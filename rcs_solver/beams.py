@@ -69,6 +69,7 @@ from rcs_solver.beams_faces import (
     planar_parts,
 )
 from rcs_solver.beams_po import polarization_factors, polygon_phase_integral
+from rcs_solver.edges import EDGE_MODEL_DESCRIPTION, EdgeModel, validate_edges
 from rcs_solver.grid import radar_basis
 from rcs_solver.layered_po import coated_polarization_factors, reflect_fields
 from rcs_solver.layers import StackGammas
@@ -207,8 +208,13 @@ class _Tracer:
     """
 
     def __init__(self, rows: PartsRows, geo: np.ndarray, r_hat, theta_hat, phi_hat, k,
-                 coat=None):
+                 coat=None, edges=None, edge_sums=None):
         self.p = rows
+        #: the edge model (:class:`rcs_solver.edges.EdgeModel`, one target) and the array its
+        #: fringe radiation is summed into, (N, F, bucket, rx, tx); None: PO only (issue 22)
+        self.edge_model = edges
+        self.edge_sums = edge_sums
+        self.edge_segments = 0
         #: (part_stack (P,), StackGammas) for coated plates (issue 24), else None: then the
         #: fields are real (M, 2, 3); coated, they are complex (M, F, 2, 3) per frequency
         self.coat = coat
@@ -437,6 +443,9 @@ class _Tracer:
                 beams = _Beams.join([beams.take(np.flatnonzero(rest)), shadowed])
                 if beams is None:
                     return
+        if self.edge_model is not None:  # the footprints' sides on free edges (rcs_solver.edges)
+            self.edge_segments += self.edge_model.radiate(
+                beams, q, self.r_hat, self.receive, self.k, order_bucket(order), self.edge_sums)
         self.pieces += beams.count
         g = self.geo[beams.dirs]
         n = self._at(p.normal[:, q], g)
@@ -473,19 +482,23 @@ class _Tracer:
 def trace_block(parts: PlanarParts | PartsRows, r_hat: np.ndarray, theta_hat: np.ndarray,
                 phi_hat: np.ndarray, k: np.ndarray, max_bounces: int,
                 counters: dict | None = None, geo: np.ndarray | None = None,
-                coat=None) -> np.ndarray:
+                coat=None, edges=None, edge_sums: np.ndarray | None = None) -> np.ndarray:
     """Raw PO sums S (N, F, bucket, rx, tx), m, of the directions r̂ (N, 3) at wavenumbers k.
 
     ``parts``: one target's planar parts, or G targets of one topology (:class:`PartsRows`)
     with ``geo`` (N,) the target each direction looks at. ``coat``: ``(part_stack (P,),
     rcs_solver.layers.StackGammas)`` for plates under layer stacks (issue 24), the
-    coefficients at the frequencies of ``k``; None: bare metal."""
+    coefficients at the frequencies of ``k``; None: bare metal. ``edges``: an
+    :class:`rcs_solver.edges.EdgeModel` of the one target, whose fringe radiation of the lit
+    free-edge pieces is added to ``edge_sums`` (N, F, bucket, rx, tx) (issue 22)."""
     rows = parts if isinstance(parts, PartsRows) else PartsRows.stack([parts])
     if geo is None:
         if rows.n_rows != 1:
             raise ValueError("geo is required with several targets")
         geo = np.zeros(len(r_hat), dtype=np.int64)
-    tracer = _Tracer(rows, geo, r_hat, theta_hat, phi_hat, k, coat)
+    if edges is not None and (rows.n_rows != 1 or edge_sums is None):
+        raise ValueError("edge currents need one target and an edge_sums array")
+    tracer = _Tracer(rows, geo, r_hat, theta_hat, phi_hat, k, coat, edges, edge_sums)
     sums = np.zeros((len(r_hat), len(k), N_BUCKETS, 2, 2), dtype=np.complex128)
     beams = {}
     for q in range(rows.n_parts):
@@ -512,6 +525,8 @@ def trace_block(parts: PlanarParts | PartsRows, r_hat: np.ndarray, theta_hat: np
             break
     if counters is not None:
         counters["pieces"] = counters.get("pieces", 0) + tracer.pieces
+        if edges is not None:
+            counters["edge_segments"] = counters.get("edge_segments", 0) + tracer.edge_segments
     return sums
 
 
@@ -519,7 +534,7 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
                 orders: Sequence[int] | None = None, target_attrs: dict | None = None,
                 stats: dict | None = None, max_parts: int = MAX_PARTS,
                 parts: PlanarParts | None = None, threads: int | None = None,
-                coating=None) -> Solution:
+                coating=None, edges: str = "none") -> Solution:
     """Monostatic scattering matrix of a flat-plate PEC mesh on ``theta_rad × phi_rad`` by
     exact beam tracing, as the :class:`rcs_solver.api.Solution` of :func:`rcs_solver.api.solve`
     (same dims, order buckets, conventions; ``attrs["method"] == "beams"``, ``n_rays`` 0).
@@ -533,10 +548,20 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     ``coating``: a :class:`geometry.coating.Coating` of the mesh's triangles (issue 24): the
     plates under layer stacks reflect and radiate with the stacks' Γ
     (:mod:`rcs_solver.layered_po`); a part whose triangles carry different stacks is refused.
+    ``edges``: "none" (PO only; the result is bit-identical to before issue 22) or "mec":
+    Michaeli's fringe equivalent edge currents on the lit pieces of the plates' free edges
+    (:mod:`rcs_solver.edges`, :mod:`rcs_solver.mec`; fold/hinge edges left out), at every
+    bounce order, into the Solution's separate edge bucket ``s_edge``; refused on coated
+    plates (:class:`InputError`).
     """
     freq = validate_frequencies(freq_hz)
     theta, phi = validate_angles(theta_rad, phi_rad)
     _, mb, sel = validate_settings(DEFAULT_RAYS_PER_WAVELENGTH, max_bounces, orders)
+    edges = validate_edges(edges)
+    if edges == "mec" and coating is not None and coating.any:
+        raise InputError("--edges", "mec is not available on coated plates yet (the edge "
+                         "coefficients are those of a bare PEC half-plane); use --edges none",
+                         edges)
     t_start = time.perf_counter()
     if parts is None or coating is not None:
         vertices, faces, keep = check_mesh_kept(mesh)
@@ -557,6 +582,8 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     r_hat, theta_hat, phi_hat = radar_basis(th_grid.ravel(), ph_grid.ravel())
     n_dir = len(r_hat)
     sums = np.empty((n_dir, len(freq), N_BUCKETS, 2, 2), dtype=np.complex128)
+    edge_model = EdgeModel(parts) if edges == "mec" else None
+    edge_sums = np.zeros_like(sums) if edge_model is not None else None
     if threads is None:
         env = os.environ.get(THREADS_ENV, "").strip()
         threads = int(env) if env.isdigit() and int(env) >= 1 else usable_cpu_count()
@@ -569,8 +596,13 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
 
     def run(i: int) -> None:
         lo, hi = bounds[i], bounds[i + 1]
-        sums[lo:hi] = trace_block(parts, r_hat[lo:hi], theta_hat[lo:hi], phi_hat[lo:hi], k,
-                                  mb, block_counters[i], coat=coat)
+        if edge_model is None:
+            sums[lo:hi] = trace_block(parts, r_hat[lo:hi], theta_hat[lo:hi], phi_hat[lo:hi], k,
+                                      mb, block_counters[i], coat=coat)
+        else:
+            sums[lo:hi] = trace_block(parts, r_hat[lo:hi], theta_hat[lo:hi], phi_hat[lo:hi], k,
+                                      mb, block_counters[i], coat=coat, edges=edge_model,
+                                      edge_sums=edge_sums[lo:hi])
 
     if n_blocks > 1 and int(threads) > 1:
         with ThreadPoolExecutor(max_workers=min(int(threads), n_blocks)) as pool:
@@ -581,6 +613,18 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
     counters = {"pieces": sum(c["pieces"] for c in block_counters), "threads": int(threads)}
     s_order = sums.reshape(len(theta), len(phi), len(freq), N_BUCKETS, 2, 2) \
         .transpose(3, 2, 0, 1, 4, 5)
+    s_edge = None
+    edge_attrs = {}
+    if edge_model is not None:
+        s_edge = edge_sums.reshape(len(theta), len(phi), len(freq), N_BUCKETS, 2, 2) \
+            .transpose(3, 2, 0, 1, 4, 5)
+        counters["edge_segments"] = sum(c.get("edge_segments", 0) for c in block_counters)
+        fe = edge_model.edges
+        edge_attrs = {"edges": "mec", "edge_model": EDGE_MODEL_DESCRIPTION,
+                      "edge_free_segments": int(fe.free_segments),
+                      "edge_free_length_m": fe.total_length_m,
+                      "edge_junctions_left_out": int(fe.junction_segments),
+                      "edge_segments_total": int(counters["edge_segments"])}
     elapsed = time.perf_counter() - t_start
     counters["seconds"] = elapsed
     if stats is not None:
@@ -589,9 +633,11 @@ def solve_beams(mesh, freq_hz, theta_rad, phi_rad, *, max_bounces: int = DEFAULT
         "beams", "exact polygon-beam tracing of flat plates (clipping per bounce) with "
         "closed-form PO of every footprint (Gordon 1975)", mb, sel, parts.n_faces, elapsed,
         target_attrs, n_parts=parts.n_parts, beam_pieces_total=int(counters["pieces"]),
-        threads=int(threads), **(coating.attrs() if coat is not None else {}))
+        threads=int(threads), **(coating.attrs() if coat is not None else {}), **edge_attrs)
     n_rays = np.zeros((len(theta), len(phi)), dtype=np.int64)
-    return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+    if s_edge is None:
+        return Solution(freq, theta, phi, s_order, sel, n_rays, attrs)
+    return Solution(freq, theta, phi, s_order, sel, n_rays, attrs, s_edge=s_edge)
 
 
 def solve_beams_dataset(mesh, freq_hz, theta_rad, phi_rad, **kwargs):

@@ -15,6 +15,11 @@ Variables (each with a ``units`` attribute):
   always complete, so a user sees where the RCS comes from (Σ_order S_order = S when all orders
   are selected).
 * ``n_rays`` (theta, phi): ray tubes launched per direction.
+* With an edge model only (issue 22, ``edges="mec"``; absent otherwise): ``S_edge``
+  (order, freq, theta, phi, rx, tx), the fringe field of the free edges by the bounce order of
+  the field lighting them, ``S_po`` (freq, theta, phi, rx, tx) the selected orders' PO, and
+  ``sigma_edge_m2`` (freq, theta, phi, rx, tx) = |Σ_selected S_edge|²; ``S``, ``sigma_m2`` and
+  ``sigma_dbsm`` are then PO + edge.
 
 netCDF has no complex type: :func:`write_netcdf` stores complex variables as ``<name>_real`` and
 ``<name>_imag``, and :func:`read_netcdf` joins them again. netCDF keeps no index either:
@@ -53,11 +58,13 @@ def total_amplitude(s_order: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
 
 def make_dataset(freq_hz: np.ndarray, theta_rad: np.ndarray, phi_rad: np.ndarray,
                  s_order: np.ndarray, orders: tuple[int, ...], n_rays: np.ndarray,
-                 attrs: dict) -> xr.Dataset:
-    """Assemble the Dataset; ``s_order`` is complex (order, freq, theta, phi, rx, tx)."""
+                 attrs: dict, s_edge: np.ndarray | None = None) -> xr.Dataset:
+    """Assemble the Dataset; ``s_order`` is complex (order, freq, theta, phi, rx, tx), and so
+    is ``s_edge`` where an edge model ran (None: no edge variables)."""
     import xarray as xr
 
-    s_total = total_amplitude(s_order, orders)
+    s_po = total_amplitude(s_order, orders)
+    s_total = s_po if s_edge is None else s_po + total_amplitude(s_edge, orders)
     sigma = np.abs(s_total) ** 2
     dims5 = ("freq", "theta", "phi", "rx", "tx")
     ds = xr.Dataset(
@@ -85,6 +92,14 @@ def make_dataset(freq_hz: np.ndarray, theta_rad: np.ndarray, phi_rad: np.ndarray
         },
         attrs=attrs,
     )
+    if s_edge is not None:
+        s_e = total_amplitude(s_edge, orders)
+        ds["S_edge"] = (("order",) + dims5, s_edge,
+                        {"units": "m", "long_name": "edge (fringe) S by the bounce order of the "
+                                                    "field lighting the edge"})
+        ds["S_po"] = (dims5, s_po, {"units": "m", "long_name": "PO part of S"})
+        ds["sigma_edge_m2"] = (dims5, np.abs(s_e) ** 2,
+                               {"units": "m2", "long_name": "RCS of the edge term alone"})
     return index_degrees(ds)
 
 

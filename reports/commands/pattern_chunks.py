@@ -29,6 +29,7 @@ def check_options(options: dict) -> None:
     and its electrical size (at least 2 wavelengths at the lowest frequency)."""
     from rcs_solver.api import (
         validate_angles,
+        validate_edges,
         validate_frequencies,
         validate_method,
         validate_settings,
@@ -48,6 +49,7 @@ def check_options(options: dict) -> None:
     validate_settings(options["rays_per_wavelength"], options["bounces"],
                       parse_orders(options["orders"]))
     validate_method(options.get("method", "auto"))
+    validate_edges(options.get("edges", "none"))
     choice = target_from_options(*(options[k] for k in ("target", "leg", "legs", "skew_deg",
                                                          "thickness", "pose_deg", "size",
                                                          "fold_deg", "radius", "mesh", "unit")),

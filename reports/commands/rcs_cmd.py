@@ -95,6 +95,12 @@ BouncesOpt = Annotated[int, typer.Option(
 OrdersOpt = Annotated[str | None, typer.Option(
     "--orders", help="Keep only these bounce orders, e.g. 3 or 2,3 (4 = four or more; "
                      "default: all).")]
+EdgesOpt = Annotated[str, typer.Option(
+    "--edges", help="Edge diffraction: none (PO only, as before) or mec (Michaeli's fringe "
+                    "equivalent edge currents on the lit free plate edges; beams only, bare "
+                    "metal, no --cover). With mec the JSON records add the edge term alone "
+                    "(edge_VV_dbsm, ...) and the PO alone (po_VV_dbsm, ...); VV_dbsm etc. are "
+                    "then PO + edge.")]
 VariantOpt = Annotated[str | None, typer.Option(
     "--variant", help="Mitsuba variant of the rays: llvm_ad_rgb (CPU) or cuda_ad_rgb (GPU); "
                       "default: $CORNERCAL_VARIANT, else cuda_ad_rgb if a GPU works, else "
@@ -286,9 +292,13 @@ def _join(parts: list, axis: int):
             attrs[key] = type(attrs[key])(sum(p.attrs[key] for p in parts))
     theta = np.concatenate([p.theta_rad for p in parts]) if axis == 0 else first.theta_rad
     phi = np.concatenate([p.phi_rad for p in parts]) if axis == 1 else first.phi_rad
+    s_edge = None if first.s_edge is None else \
+        np.concatenate([p.s_edge for p in parts], axis=2 + axis)
+    if "edge_segments_total" in attrs:
+        attrs["edge_segments_total"] = int(sum(p.attrs["edge_segments_total"] for p in parts))
     return Solution(first.freq_hz, theta, phi,
                     np.concatenate([p.s_order for p in parts], axis=2 + axis), first.orders,
-                    np.concatenate([p.n_rays for p in parts], axis=axis), attrs)
+                    np.concatenate([p.n_rays for p in parts], axis=axis), attrs, s_edge=s_edge)
 
 
 def _chunked(solve_chunk, theta_rad, phi_rad, seconds: float, what: str, reporter, name: str,
@@ -403,12 +413,21 @@ def _coated_solution(choice, mesh, freq_hz, freq, theta_rad, phi_rad, rays_per_w
 def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh,
               unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
               defects=None, method="auto", reporter=None, name="rcs", coating=None,
-              cover=None):
+              cover=None, edges="none"):
     """:func:`_bare_solution` and, with ``cover`` (a :class:`reports.commands.coating_options.
-    CoverRequest`), the same seen through the cover in front of the target's boresight."""
+    CoverRequest`), the same seen through the cover in front of the target's boresight.
+    ``edges``: "none" or "mec" (:func:`rcs_solver.api.solve_method`); mec is refused with a
+    cover or a coating (not modelled yet)."""
+    from rcs_solver.api import validate_edges
+
+    edges = validate_edges(edges)
+    if edges == "mec" and cover is not None:
+        raise InputError("--edges", "mec is not available with --cover yet (the cover's "
+                         "passes act on the PO buckets only); use --edges none", edges)
     sol = _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg,
                          radius, mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength,
-                         bounces, orders, variant, defects, method, reporter, name, coating)
+                         bounces, orders, variant, defects, method, reporter, name, coating,
+                         edges)
     if cover is None:
         return sol
     import numpy as np
@@ -429,7 +448,7 @@ def _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, 
 def _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                    mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                    variant, defects=None, method="auto", reporter=None, name="rcs",
-                   coating=None):
+                   coating=None, edges="none"):
     """Parse and check every option (before any meshing), then solve with the engine
     ``method`` picks (:func:`rcs_solver.api.resolve_method`'s rule; beams need neither Mitsuba
     nor a scene): a :class:`rcs_solver.api.Solution` (numpy, no xarray).
@@ -459,6 +478,10 @@ def _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_
     from reports.commands.coating_options import sidecar_path
 
     if coating is not None or (mesh is not None and sidecar_path(mesh).is_file()):
+        if edges != "none":
+            raise InputError("--edges", "mec is not available on coated plates yet (the edge "
+                             "coefficients are those of a bare PEC half-plane); use --edges "
+                             "none", edges)
         choice = target_from_options(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                      fold_deg, radius, mesh, unit, defects=defects)
         return _coated_solution(choice, mesh, freq_hz, freq, theta_rad, phi_rad,
@@ -485,8 +508,11 @@ def _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_
         per_chunk = max(256, int(n_dir / max(seconds, 1e-9)))  # about 1 s of work a chunk
         return _chunked(lambda th, ph: solve_beams(
             solver_mesh, freq_hz, th, ph, max_bounces=bounces, orders=order_list,
-            target_attrs=attrs, parts=parts), theta_rad, phi_rad, seconds, what, reporter,
-            name, per_chunk)
+            target_attrs=attrs, parts=parts, edges=edges), theta_rad, phi_rad, seconds, what,
+            reporter, name, per_chunk)
+    from rcs_solver.api import check_edges_engine
+
+    check_edges_engine(edges, "rays")
     chosen = variant_mod.select_variant(variant)
     scene, attrs = _target_scene(target, leg, legs, skew_deg, thickness, pose_deg, size,
                                  fold_deg, radius, mesh, unit, chosen, defects=defects)
@@ -512,12 +538,12 @@ def _bare_solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_
 def _solve(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius, mesh, unit,
            freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders, variant,
            defects=None, method="auto", reporter=None, name="pattern", coating=None,
-           cover=None):
+           cover=None, edges="none"):
     """:func:`_solution` as the xarray Dataset of :func:`rcs_solver.api.solve`."""
     return _solution(target, leg, legs, skew_deg, thickness, pose_deg, size, fold_deg, radius,
                      mesh, unit, freq, theta_deg, phi_deg, rays_per_wavelength, bounces, orders,
                      variant, defects=defects, method=method, reporter=reporter,
-                     name=name, coating=coating, cover=cover).dataset()
+                     name=name, coating=coating, cover=cover, edges=edges).dataset()
 
 
 def resolved_method(options: dict) -> str:
@@ -557,6 +583,7 @@ def rcs(
     orders: OrdersOpt = None,
     variant: VariantOpt = None,
     method: MethodOpt = "auto",
+    edges: EdgesOpt = "none",
     bow_mm: BowOpt = None,
     flatness_mm: FlatnessOpt = None,
     roughness_um: RoughnessOpt = None,
@@ -605,7 +632,7 @@ def rcs(
                     coating=coating_request(coating, coating_plates, temperature_c,
                                             _freqs_or_none(freq), pool_mm),
                     cover=cover_request(cover, cover_tilt_deg, cover_distance, cover_size,
-                                        temperature_c, _freqs_or_none(freq)))
+                                        temperature_c, _freqs_or_none(freq)), edges=edges)
     recs = sol.records()
     if as_json:
         typer.echo(json.dumps(recs))
@@ -616,6 +643,8 @@ def rcs(
     engine = sol.attrs["method"]
     if "mitsuba_variant" in sol.attrs:
         engine += f", variant {sol.attrs['mitsuba_variant']}"
+    if sol.s_edge is not None:
+        engine += ", edges mec"
     table = Table(title=f"RCS, orders {sol.attrs['orders']}, {engine}")
     for col in ("freq GHz", "θ°", "φ°", "VV dBsm", "HH dBsm", "VH dBsm", "HV dBsm"):
         table.add_column(col, justify="right")
@@ -680,6 +709,7 @@ def pattern(
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
     method: MethodOpt = "auto",
+    edges: EdgesOpt = "none",
     bow_mm: BowOpt = None,
     flatness_mm: FlatnessOpt = None,
     roughness_um: RoughnessOpt = None,
@@ -721,6 +751,8 @@ def pattern(
                          _freqs_or_none(freq))
     if slab is not None:  # a cover in front of the aperture (issue 24); absent otherwise
         options["cover"] = slab
+    if edges != "none":  # edge currents (issue 22); absent otherwise (Dask tasks unchanged)
+        options["edges"] = edges
     reporter = Reporter(quiet)
     if workers is None and scheduler is None:
         ds = _solve(**options, reporter=reporter, name="pattern")
@@ -729,6 +761,9 @@ def pattern(
 
         check_options(options)  # bad input: here, before any cluster
         options["method"] = resolved_method(options)  # one engine for every block
+        from rcs_solver.api import check_edges_engine
+
+        check_edges_engine(options.get("edges", "none"), options["method"])
         with engine_for(workers, scheduler, variant=variant) as eng:
             ds = solve_pattern(eng, options, reporter)
     with atomic_path(out) as tmp:
