@@ -66,7 +66,8 @@ def _finite_or_none(v):
 
 
 def overrides_from_options(km, q, propagation, leg, spacing_m, lane, method=None, rain=None,
-                           film_median=None, film_sigma_ln=None, radome_loss_db=None) -> dict:
+                           film_median=None, film_sigma_ln=None, radome_loss_db=None,
+                           coating=None) -> dict:
     """The CLI's overrides as {(table, key): SI value}, each checked (InputError names it)."""
     out = {}
 
@@ -109,6 +110,11 @@ def overrides_from_options(km, q, propagation, leg, spacing_m, lane, method=None
     if film_sigma_ln is not None:
         out[("weather", "film_sigma_ln")] = num("--film-sigma-ln", film_sigma_ln, 0.0, 1.5,
                                                 "must be 0 … 1.5 (sd of ln h)")
+    if coating is not None:  # the reflectors' finish (issue 24), "" or "none" = bare metal
+        from geometry.materials import format_coating, parse_coating
+
+        out[("reflectors", "coating")] = "" if coating.strip() in ("", "none") else \
+            format_coating(parse_coating(coating, "--coating"))
     if radome_loss_db is not None:
         out[("weather", "radome_loss_db")] = num("--radome-loss-db", radome_loss_db, 0.0, 40.0,
                                                  "must be 0 … 40 dB")
@@ -166,6 +172,10 @@ def register(app: typer.Typer) -> None:
         radome_loss_db: Annotated[float | None, typer.Option(
             "--radome-loss-db", help="L_rad: two-way wet-radome loss of the car's radar "
             "during rain (dB)")] = None,
+        coating: Annotated[str | None, typer.Option(
+            "--coating", help="the reflectors' finish on every plate, from the air side down "
+            "(MATERIAL:THICKNESS, comma list: powder:80um; none = bare metal), known to the "
+            "radar's prediction too; default: the config's [reflectors].coating")] = None,
         json_out: Annotated[bool, typer.Option("--json", help="print the summary as JSON")] = False,
         no_progress: Annotated[bool, typer.Option("--quiet", "--no-progress",
                                                   help=QUIET_HELP)] = False,
@@ -184,7 +194,8 @@ def register(app: typer.Typer) -> None:
             raise InputError("--out", "a netCDF file name ending in .nc", str(out))
         cfg = load_config(config, overrides_from_options(km, q, propagation, leg, spacing_m,
                                                          lane, method, rain, film_median,
-                                                         film_sigma_ln, radome_loss_db))
+                                                         film_sigma_ln, radome_loss_db,
+                                                         coating))
         check_writable(out)
         from validation.driveby import health, simulate
         from validation.driveby import weather as wx

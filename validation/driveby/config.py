@@ -87,6 +87,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "pattern_step": ("qa", "angle", math.radians(0.01), math.radians(5.0)),
         "rays_per_wavelength": ("na", 2.0, 40.0),
         "method": ("s", ("auto", "beams", "rays")),
+        "coating": ("coat",),
     },
     "radar": {
         "preset": ("s*",),
@@ -133,6 +134,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
 }
 #: Tables a file (the preset included) may leave out: their keys' defaults (raw TOML values).
 OPTIONAL_TABLES: dict[str, dict] = {"weather": _weather.DEFAULTS}
+#: Keys a file (the preset included) may leave out, with their defaults (raw TOML values):
+#: the reflectors' finish (issue 24), a coating spec, "" = bare metal.
+OPTIONAL_KEYS: dict[tuple[str, str], object] = {("reflectors", "coating"): ""}
 
 
 @dataclass(frozen=True)
@@ -200,6 +204,15 @@ def _value(where: str, spec: tuple, raw: object):
             raise InputError(where, "[eps_real, eps_imag] with eps_real >= 1, eps_imag >= 0 "
                                     "(epsilon = eps_real - j eps_imag)", raw)
         return complex(raw[0], -raw[1])
+    if kind == "coat":  # a coating spec (geometry.materials.parse_coating), "" = none
+        if not isinstance(raw, str):
+            raise InputError(where, 'a coating spec such as "powder:80um" ("" = bare metal)',
+                             raw)
+        if raw.strip():
+            from geometry.materials import format_coating, parse_coating
+
+            return format_coating(parse_coating(raw, where))
+        return ""
     raise AssertionError(kind)
 
 
@@ -220,6 +233,9 @@ def parse(doc: dict, origin: str, base: dict | None = None) -> dict:
         for key, kspec in spec.items():
             if key in given:
                 out[table][key] = _value(f"{origin} [{table}].{key}", kspec, given[key])
+            elif base is None and (table, key) in OPTIONAL_KEYS:
+                out[table][key] = _value(f"{origin} [{table}].{key}", kspec,
+                                         OPTIONAL_KEYS[(table, key)])
             elif base is None and table in OPTIONAL_TABLES:
                 out[table][key] = _value(f"{origin} [{table}].{key}", kspec,
                                          OPTIONAL_TABLES[table][key])

@@ -112,10 +112,14 @@ def iso2768_tolerances(leg_m: float, tolerance_class: str) -> tuple[float, float
 
 @dataclass(frozen=True)
 class Manufactured:
-    """One manufactured reflector (SI)."""
+    """One manufactured reflector (SI). ``coating``: its finish as a coating spec
+    (:func:`geometry.materials.parse_coating`, e.g. ``powder:80um``; "" = bare metal) on every
+    plate, evaluated at 20 °C (paints, powder and plastics are constant over the automotive
+    range): the reflector's own pattern carries it, wet or dry (issue 24)."""
 
     legs_m: tuple[float, float, float]
     dihedral_errors_rad: tuple[float, float, float]
+    coating: str = ""
 
 
 def draw_manufactured(rng: np.random.Generator, n: int, refl: dict) -> list[Manufactured]:
@@ -128,7 +132,8 @@ def draw_manufactured(rng: np.random.Generator, n: int, refl: dict) -> list[Manu
     else:
         dih = rng.normal(0.0, refl["sigma_dihedral"], size=(n, 3))
         legs = leg + rng.normal(0.0, refl["sigma_leg"], size=(n, 3))
-    return [Manufactured(tuple(map(float, legs[i])), tuple(map(float, dih[i])))
+    return [Manufactured(tuple(map(float, legs[i])), tuple(map(float, dih[i])),
+                         str(refl.get("coating", "")))
             for i in range(n)]
 
 
@@ -185,6 +190,25 @@ def _mesh(m: Manufactured):
     return build_mesh(Trihedral(legs_m=m.legs_m, dihedral_errors_rad=m.dihedral_errors_rad))
 
 
+#: The temperature (°C) a reflector's finish is evaluated at (:class:`Manufactured`).
+FINISH_TEMPERATURE_C = 20.0
+
+
+def finish_coating(m: Manufactured, mesh, water_m: float = 0.0, temperature_c: float = 20.0):
+    """The :class:`geometry.coating.Coating` of ``m``'s mesh: a water film of ``water_m`` (m)
+    at ``temperature_c`` over its finish (the film on the air side), or None when both are
+    absent."""
+    from geometry.coating import coat_all
+    from geometry.materials import Layer, format_coating, parse_coating
+
+    layers = ((Layer("water", float(water_m)),) if water_m > 0 else ()) + \
+        (parse_coating(m.coating) if m.coating else ())
+    if not layers:
+        return None
+    return coat_all(mesh.faces, layers, temperature_c if water_m > 0 else FINISH_TEMPERATURE_C,
+                    spec=format_coating(layers))
+
+
 def pattern_engine(refl: dict) -> str:
     """The engine of the patterns ("beams" or "rays"): ``[reflectors].method``, where auto
     means beams (every manufactured reflector is a trihedral of three flat plates)."""
@@ -199,8 +223,9 @@ def solve_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
     from rcs_solver.api import solve_method
     from rcs_solver.dataset import total_amplitude
 
-    sol = solve_method(_mesh(m), freq_hz, theta_rad, phi_rad, method=method,
-                       rays_per_wavelength=rays_per_wavelength)
+    mesh = _mesh(m)
+    sol = solve_method(mesh, freq_hz, theta_rad, phi_rad, method=method,
+                       rays_per_wavelength=rays_per_wavelength, coating=finish_coating(m, mesh))
     s = total_amplitude(sol.s_order, sol.orders)[0]              # (theta, phi, rx, tx)
     return Pattern(theta_rad, phi_rad, s, float(sol.attrs["solve_seconds"]))
 
@@ -215,14 +240,11 @@ def solve_wet_pattern(m: Manufactured, freq_hz: float, theta_rad, phi_rad, thick
     pattern."""
     if thickness_m <= 0.0:
         return solve_pattern(m, freq_hz, theta_rad, phi_rad, rays_per_wavelength, method)
-    from geometry.coating import coat_all
-    from geometry.materials import Layer, format_coating
     from rcs_solver.api import solve_method
     from rcs_solver.dataset import total_amplitude
 
     mesh = _mesh(m)
-    layers = (Layer("water", float(thickness_m)),)
-    coat = coat_all(mesh.faces, layers, temperature_c, spec=format_coating(layers))
+    coat = finish_coating(m, mesh, float(thickness_m), temperature_c)
     sol = solve_method(mesh, freq_hz, theta_rad, phi_rad, method=method,
                        rays_per_wavelength=rays_per_wavelength, coating=coat)
     s = total_amplitude(sol.s_order, sol.orders)[0]              # (theta, phi, rx, tx)
@@ -245,15 +267,16 @@ def solve_directions(m: Manufactured, freq_hz: float, theta_rad, phi_rad,
     phi = np.atleast_1d(np.asarray(phi_rad, dtype=float))
     if len(theta) != len(phi):
         raise ValueError(f"theta_rad and phi_rad need the same length ({len(theta)}, {len(phi)})")
-    engine, _ = resolve_method(mesh, method)
+    coat = finish_coating(m, mesh)
+    engine, _ = resolve_method(mesh, method, coating=coat)
     if engine == "beams":
         _, s, _ = solve_beams_pairs(np.asarray(mesh.vertices), np.asarray(mesh.faces),
-                                    freq_hz, theta, phi)
+                                    freq_hz, theta, phi, coating=coat)
         return s[:, 0]
     out = []
     for th, ph in zip(theta, phi, strict=True):
         sol = solve_method(mesh, freq_hz, [th], [ph], method="rays",
-                           rays_per_wavelength=rays_per_wavelength)
+                           rays_per_wavelength=rays_per_wavelength, coating=coat)
         out.append(total_amplitude(sol.s_order, sol.orders)[0, 0, 0])
     return np.array(out)
 

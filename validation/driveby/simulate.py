@@ -133,14 +133,15 @@ def wet_table(m, freq_hz, th, ph, rpw, weather: dict, progress=None,
 
 
 def pattern_task(legs_m, dihedral_errors_rad, freq_hz, theta_rad, phi_rad, rpw,
-                 ctx: dict | None = None, method: str = "rays") -> dict:
+                 ctx: dict | None = None, method: str = "rays", coating: str = "") -> dict:
     """One manufactured reflector's pattern, on an engine's worker: parameters in (legs m,
     dihedral errors rad, frequency Hz, the θ and φ grids rad, rays per λ), S out
     (``{"s": (n_θ, n_φ, 2, 2) complex, m; "solve_seconds"}``); the worker meshes it itself."""
     from validation.compute import prepare_worker
 
     prepare_worker(ctx)
-    m = reflectors.Manufactured(tuple(map(float, legs_m)), tuple(map(float, dihedral_errors_rad)))
+    m = reflectors.Manufactured(tuple(map(float, legs_m)), tuple(map(float, dihedral_errors_rad)),
+                                str(coating))
     pat = reflectors.solve_pattern(m, freq_hz, np.asarray(theta_rad), np.asarray(phi_rad), rpw,
                                    method)
     return {"s": pat.s, "solve_seconds": pat.solve_seconds}
@@ -173,7 +174,7 @@ def solve_patterns(requests, progress=None, engine=None) -> int:
         progress(f"solving {len(todo)} reflector patterns on {eng.name}")
     ctx = eng.worker_context()
     keys = list(todo)
-    items = [(m.legs_m, m.dihedral_errors_rad, f, th, ph, rpw, ctx, method)
+    items = [(m.legs_m, m.dihedral_errors_rad, f, th, ph, rpw, ctx, method, m.coating)
              for m, f, th, ph, rpw, method in todo.values()]
     for i, out in eng.map_unordered(pattern_task, items):
         _, _, th, ph, _, _ = todo[keys[i]]
@@ -262,7 +263,9 @@ def populations(cfg, scene: road.Scene, seed: int, manufacturing_seed: int | Non
         pattern_id = rng_pose.integers(0, n_cal, n_refl)
     rpw, rule = reflectors.rays_per_wavelength_for(refl_cfg, scene.freq_hz)
     leg = refl_cfg["leg"]
-    perfect = reflectors.Manufactured((leg, leg, leg), (0.0, 0.0, 0.0))
+    # the nominal reflector the radar's prediction uses carries the known finish too
+    perfect = reflectors.Manufactured((leg, leg, leg), (0.0, 0.0, 0.0),
+                                      str(refl_cfg.get("coating", "")))
     return Populations(th_grid, ph_grid, step, rpw, rule, reflectors.pattern_engine(refl_cfg),
                        perfect, manufactured,
                        cal_manufactured, poses, pattern_id, road_pool, rng_interp)
