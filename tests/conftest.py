@@ -169,7 +169,7 @@ class SplitReport:
 
 
 #: Suites the gate runs in a process of their own, beside the rest of their profile.
-OWN_PROCESS = ("estimators",)
+OWN_PROCESS = ("estimators", "fleet")
 
 
 def run_report(profile: str, out: Path, timeout_s: float) -> GateReport:

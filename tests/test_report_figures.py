@@ -346,3 +346,68 @@ def test_a_long_legend_leaves_the_axes_their_room():
                     attrs={"figure_kind": "line", "figure_x": "L",
                            "caption": "L_total, σ_δ = 0.5°, l = 0.1 m: a test"})
     assert figure_problems(ds, "overlay") == []
+
+
+# -- the fleet section (issue 20 item 7): the fleet suite's datasets -----------------------------
+
+def _fleet_datasets():
+    """The fleet suite's figures built by its own dataset functions from small inputs: a
+    synthetic fleet estimated (the maps and the alarms) and made-up delay rows."""
+    from validation.fleet.estimator import estimate_store
+    from validation.fleet.synthetic import synthetic_passes
+    from validation.suites import fleet_suite as fs
+
+    ds = synthetic_passes(20, 16, 4, seed=2, car_faults={7: (-3.0, 0)},
+                          reflector_faults={12: (-4.0, 0)}, rain_days=1)
+    ds = ds.assign_attrs(spacing_m=66.243)
+    out = estimate_store(ds)
+    rows = []
+    for unit, sizes in (("car", fs.CAR_SIZES_DB), ("reflector", fs.REFL_SIZES_DB)):
+        for k, s in enumerate(sizes):
+            for seed in (0, 1):
+                drift = 14.0 * (abs(s) - 0.49) / 0.01 if abs(s) > 0.49 else -1.0
+                rows.append({"unit": unit, "id": k, "size": s, "seed": seed,
+                             "day": fs.DELAY_DAY0 + (k % 2) if k else None,
+                             "cause": unit, "drift": drift, "drift_eff": drift, "h": 13.2,
+                             "var_d": 1e-3, "n_bin": 4.0, "theory": fs.theory_delay(drift, 13.2),
+                             "a": -0.97 if unit == "car" else -3.0, "b": 0.0, "V": 1e-3})
+    sets = fs.map_datasets(out, ds)
+    sets.update(fs.delay_datasets(rows))
+    sets["false_alarms"] = fs.false_alarm_table((40, 0, 14, 0.0, 0.088), [
+        {"extra_alarms": False}, {"extra_alarms": True}])
+    return sets
+
+
+def test_fleet_figures_draw_without_warnings():
+    sets = _fleet_datasets()
+    assert set(sets) == {"reflectors", "cars", "alarms", "delay", "attribution", "false_alarms"}
+    for name, ds in sets.items():
+        assert figure_problems(ds, name) == [], name
+    assert figs.kind_of(sets["false_alarms"]) == "table"
+    fig, _ = figs.draw(sets["reflectors"])
+    (ax,) = fig.axes
+    assert ax.get_xlabel() == "position along the road [km]"
+    text = _texts(fig)
+    assert "95% interval" in text and "maintenance threshold" in text
+    fig, _ = figs.draw(sets["delay"])
+    assert "CUSUM theory max(1, h / E λ), cars" in _texts(fig)
+    assert fig.axes[0].get_yscale() == "log"
+
+
+def test_a_band_is_shaded_between_its_two_variables_and_not_drawn_as_lines():
+    x = np.linspace(0.0, 1.0, 12)
+    ds = xr.Dataset({"est": ("x", x, {"units": "dB", "label": "estimate"}),
+                     "lo": ("x", x - 0.1, {"units": "dB", "label": "95 % interval"}),
+                     "hi": ("x", x + 0.1, {"units": "dB", "label": "upper"})},
+                    coords={"x": ("x", x, {"units": "km", "long_name": "position along the "
+                                                                       "road"})},
+                    attrs={"figure_kind": "line", "figure_band": "lo,hi",
+                           "caption": "A band: a test"})
+    fig, _ = figs.draw(ds)
+    (ax,) = fig.axes
+    assert len(ax.lines) == 1  # the estimate; lo and hi are the band
+    (band,) = ax.collections
+    verts = band.get_paths()[0].vertices
+    assert verts[:, 1].min() == pytest.approx(-0.1) and verts[:, 1].max() == pytest.approx(1.1)
+    assert "95 % interval" in _texts(fig) and "upper" not in _texts(fig)
+    assert figure_problems(ds, "band") == []

@@ -33,6 +33,11 @@ variables in rad are drawn in degrees and those in Hz in GHz (the data stay SI);
     the label of the vertical axis of a line plot (default: from the variables).
 ``figure_ylim``
     ``"lo,hi"``: the vertical range of a line plot in the drawn unit (e.g. a floor in dB).
+``figure_band``
+    ``"lo,hi"`` (several pairs separated by ``;``): in a line plot, two variables over the
+    horizontal dimension drawn as a shaded band between them (an interval), on the panel of
+    their unit and named in the legend by the ``label`` (else ``long_name``) of ``lo``; they
+    are not drawn as lines.
 ``figure_xscale``, ``figure_yscale``
     ``"linear"`` or ``"log"``.
 ``caption`` (or ``description``, ``title``)
@@ -320,6 +325,16 @@ def _on_axis(ds, x: str) -> list[str]:
 LINESTYLES = ("-", "--", ":", "-.")
 
 
+def _bands(ds, x: str) -> list[tuple[str, str]]:
+    """The (lo, hi) variable pairs of ``figure_band`` that exist and lie over ``x``."""
+    out = []
+    for pair in str(ds.attrs.get("figure_band", "")).split(";"):
+        names = [v.strip() for v in pair.split(",") if v.strip()]
+        if len(names) == 2 and all(v in ds.data_vars and x in ds[v].dims for v in names):
+            out.append((names[0], names[1]))
+    return out
+
+
 def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
     """Variables against one dimension; one panel per unit, one colour per series value."""
     from matplotlib.lines import Line2D
@@ -334,6 +349,10 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
     if not names:
         raise ValueError(f"no variable has the dimension {x!r}")
     names += [v for v in extra if v not in names]
+    bands = _bands(ds, x)
+    names = [v for v in names if v not in {b for pair in bands for b in pair}]
+    if not names:
+        raise ValueError("a band needs a variable drawn beside it")
     groups: dict[str, list[str]] = {}
     for name in names:
         _, units = display(np.zeros(1), ds[name].attrs.get("units", ""))
@@ -387,6 +406,16 @@ def plot_line(ds, notes: list[str], warnings: list[str] | None = None):
             if da.sizes[sdim] > MAX_SERIES:
                 notes.append(f"first {MAX_SERIES} of {da.sizes[sdim]} values of "
                              f"{_dim_words(ds, sdim)}")
+        for lo, hi in bands:  # intervals: shaded, under the lines
+            if display(np.zeros(1), ds[lo].attrs.get("units", ""))[1] != units:
+                continue
+            ylo, _ = display(_cut(ds, _real(ds[lo]), [x], notes).transpose(x).values,
+                             ds[lo].attrs.get("units", ""))
+            yhi, _ = display(_cut(ds, _real(ds[hi]), [x], notes).transpose(x).values,
+                             ds[hi].attrs.get("units", ""))
+            ax.fill_between(np.asarray(xs, float), np.asarray(ylo, float),
+                            np.asarray(yhi, float), color="0.55", alpha=0.3, linewidth=0,
+                            zorder=0, label=words(ds[lo], lo))
         ax.set_xlabel(xlabel)
         ylabel = ds.attrs.get("figure_ylabel") if len(groups) == 1 else None
         if not ylabel:

@@ -42,7 +42,7 @@ from validation.fleet.model import (
     fit_passes,
     q_to_db,
 )
-from validation.fleet.sequential import FleetState, thresholds
+from validation.fleet.sequential import CHI2_1_MEDIAN, FleetState, thresholds
 
 __all__ = ["GAUGE", "day_ranges", "estimate_store", "open_input"]
 
@@ -98,7 +98,7 @@ def screen_wet(car, refl, wbin, z, state) -> tuple[np.ndarray, dict]:
     earlier = state.w[np.isfinite(state.w)]
     dry = float(np.median(earlier)) if earlier.size else \
         float(np.median([v[0] for v in med.values()])) if med else 0.0
-    for b, (m, n_c, n_r, se) in med.items():
+    for b, (m, n_c, n_r, se) in sorted(med.items()):
         if (m - dry < -max(WET_DB, WET_Z * se) and n_c >= WET_MIN_CARS
                 and n_r >= WET_MIN_REFLECTORS):
             sel = ok & (wbin == b)
@@ -108,6 +108,18 @@ def screen_wet(car, refl, wbin, z, state) -> tuple[np.ndarray, dict]:
             low = np.mean([np.median(g) - dry < -WET_DB for g in groups])
             if low >= WET_CAR_SHARE:
                 wet_bins[b] = m
+    # a shower lasts: an hour next to a wet one, read by too few cars or reflectors to be tested
+    # on its own (one car alone is its own median), is wet when its drop exceeds WET_DB and
+    # WET_Z standard errors too; repeated until no more hours join (a shower's rim)
+    grown = True
+    while grown:
+        grown = False
+        for b, (m, _, _, se) in sorted(med.items()):
+            if b in wet_bins or not (b - 1 in wet_bins or b + 1 in wet_bins):
+                continue
+            if m - dry < -max(WET_DB, WET_Z * se):
+                wet_bins[b] = m
+                grown = True
     wet = np.isin(wbin, list(wet_bins)) if wet_bins else np.zeros(len(wbin), bool)
     return wet, wet_bins
 
@@ -245,6 +257,29 @@ def estimate_store(ds_or_path, q_alarm: float = 0.8, reflector_alarm_db: float =
     label = state.labels
     zc = th["z_interval"]
     qh, vq = state.cars.estimate()
+    # The cumulative variances sum the days as if independent, but each day's fit starts
+    # from the days before (priors) and cars on one stretch share their reflectors' errors (a
+    # slow mode along the road): measured on the issue's fleet, healthy cars' q̂ scatter 3-4 ×
+    # their reported se. Under the gauge's premise (the typical car is healthy, q = 0) the
+    # median of q̂²/var over the cars is 0.4549 (the χ²₁ median) when the variances are right;
+    # its excess is the factor that every car's variance is widened by (never narrowed). Real
+    # healthy cars that differ a little make it conservative.
+    # The cars far outside the healthy mode (faulty ones: beyond 4 of its robust scales) are
+    # left out of that median, re-estimated until it settles, so a fleet with many sick cars
+    # is not widened by them.
+    seen_q = np.isfinite(qh) & np.isfinite(vq) & (vq > 0)
+    interval_factor = 1.0
+    if seen_q.sum() >= 10:
+        t2 = qh[seen_q] ** 2 / vq[seen_q]
+        factor = float(np.median(t2)) / CHI2_1_MEDIAN
+        for _ in range(20):  # trim at 4 robust scales and re-estimate, until it settles
+            kept = t2[t2 < 16.0 * factor]
+            new = float(np.median(kept)) / CHI2_1_MEDIAN if kept.size >= 10 else factor
+            if abs(new - factor) <= 1e-3 * factor:
+                break
+            factor = new
+        interval_factor = max(1.0, factor)
+    vq = vq * interval_factor
     cars = []
     for i in range(n_cars):
         ok = np.isfinite(qh[i])
@@ -289,6 +324,7 @@ def estimate_store(ds_or_path, q_alarm: float = 0.8, reflector_alarm_db: float =
         "thresholds": {**th, "q_alarm": q_alarm, "q_alarm_db": q_a,
                        "reflector_alarm_db": reflector_alarm_db},
         "r_prior_db": list(r_prior_db),
+        "car_interval_factor": interval_factor,
         "weather_prior_sd_db": weather_prior_sd_db,
         "q_nominal": q_nominal,
         "n_passes": int(n_pass),

@@ -9,6 +9,7 @@ from validation.suites import (
     defects_suite,  # noqa: F401
     driveby_suite,  # noqa: F401
     estimators_suite,  # noqa: F401
+    fleet_suite,  # noqa: F401
     geometry_suite,  # noqa: F401
     materials_suite,  # noqa: F401
     montecarlo_suite,  # noqa: F401
