@@ -888,7 +888,7 @@ def rain_monte_carlo_checks(n_drives: int = 60, cases=RAIN_CASES, n_calibration:
         {"Q_hat_mean": (("case", "estimator"),
                         np.array([[results[lab][m].mean() for m in modes] for lab in labels]),
                         {"units": "1", "label": "mean Q̂ over drives"})},
-        coords={"case": ("case", labels, {"long_name": "rain case"}),
+        coords={"case": ("case", labels, {"long_name": "rain scenario (film, periods)"}),
                 "estimator": ("estimator", ["rain ignored", "rain frames dropped",
                                             "weather corrected"], {"long_name": "estimator"})})
     fig.attrs.update(figure_kind="bar",
