@@ -533,10 +533,9 @@ def beam_parts(mesh, free_form: bool = False, coating=None):
     if isinstance(mesh, TargetScene):
         return None, "needs the target's mesh, not a prebuilt ray-tracing scene"
     from rcs_solver.beams import MAX_PARTS
-    from rcs_solver.beams_faces import part_refusal, planar_parts
-    from rcs_solver.scene import check_mesh
+    from rcs_solver.beams_faces import part_labels, part_refusal, planar_parts
 
-    vertices, faces = check_mesh(mesh)
+    vertices, faces, keep = check_mesh_kept(mesh)
     planes = distinct_planes_bound(vertices, faces)
     if planes > PLANE_KEY_SLACK * MAX_PARTS:  # clearly curved: spare planar_parts' cost
         return None, (f"takes at most {MAX_PARTS} flat convex plate parts and this target's "
@@ -545,9 +544,6 @@ def beam_parts(mesh, free_form: bool = False, coating=None):
     parts = planar_parts(vertices, faces)
     reason = part_refusal(parts, MAX_PARTS)
     if reason is None and coating is not None and coating.any:
-        from rcs_solver.beams_faces import part_labels
-
-        keep = check_mesh_kept(mesh)[2]
         if part_labels(parts, vertices, faces, coating.kept(keep).face_stack) is None:
             reason = "needs one layer stack per flat plate part, and a part here carries two"
     return (None, reason) if reason is not None else (parts, None)
